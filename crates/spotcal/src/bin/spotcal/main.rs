@@ -1,0 +1,87 @@
+//! The `spotcal` command line (see `../shared/cli-contract.md`).
+//!
+//! Each subcommand is a thin layer: parse, call one library function, print.
+//! Exit status: 0 success, 2 bad input, 1 a computation that failed; always one line on
+//! stderr for an error, never a panic.
+
+mod homography;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Single-camera planar metrology and camera-aided robot calibration.
+#[derive(Parser)]
+#[command(name = "spotcal", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Estimate the image <-> plane homography from point pairs.
+    Homography(homography::Args),
+}
+
+/// A failure, classified by exit status.
+pub(crate) enum Failure {
+    /// Bad input: exit 2.
+    Input(String),
+    /// A computation that failed: exit 1.
+    Compute(String),
+}
+
+impl From<spotcal::io::IoError> for Failure {
+    fn from(e: spotcal::io::IoError) -> Self {
+        match e {
+            spotcal::io::IoError::NonFiniteOutput { .. } => Failure::Compute(e.to_string()),
+            _ => Failure::Input(e.to_string()),
+        }
+    }
+}
+
+/// Map a geometry error: non-convergence is a failed computation, the rest bad input.
+pub(crate) fn geometry_failure(context: &str, e: spotcal::geometry::GeometryError) -> Failure {
+    use spotcal::geometry::GeometryError as G;
+    match e {
+        G::DidNotConverge { .. } => Failure::Compute(format!("{context}: {e}")),
+        _ => Failure::Input(format!("{context}: {e}")),
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                print!("{e}");
+                return ExitCode::SUCCESS;
+            }
+            if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                eprint!("{e}");
+                return ExitCode::from(2);
+            }
+            // One line: clap's first line names the argument and the problem.
+            let text = e.to_string();
+            let line = text.lines().next().unwrap_or("invalid arguments");
+            eprintln!("spotcal: {}", line.trim_start_matches("error: "));
+            return ExitCode::from(2);
+        }
+    };
+    let result = match cli.command {
+        Command::Homography(args) => homography::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Input(msg)) => {
+            eprintln!("spotcal: {msg}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Compute(msg)) => {
+            eprintln!("spotcal: {msg}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,201 @@
+//! File formats of the command-line contract (`../shared/cli-contract.md`).
+//!
+//! Readers return typed values and an [`IoError`] that names the file and the field;
+//! writers produce `serde_json::Value`s whose numbers are finite (JSON has no NaN).
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use serde_json::{Value, json};
+use spotcal_geometry::homography::Homography;
+use spotcal_geometry::nalgebra::{Matrix3, Point2};
+use thiserror::Error;
+
+/// Errors reading or writing contract files.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum IoError {
+    /// The file could not be read.
+    #[error("{path}: cannot read: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file could not be written.
+    #[error("{path}: cannot write: {source}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The file is not valid JSON of the expected shape.
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, with line and column.
+        message: String,
+    },
+    /// A field has an invalid value.
+    #[error("{path}: field {field}: {reason}")]
+    Field {
+        /// The file.
+        path: PathBuf,
+        /// The field, e.g. `pairs[3].image`.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A value to be written is not finite.
+    #[error("output field {field} is not finite")]
+    NonFiniteOutput {
+        /// The field.
+        field: String,
+    },
+}
+
+fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, IoError> {
+    let text = std::fs::read_to_string(path).map_err(|source| IoError::Read {
+        path: path.to_owned(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|e| IoError::Parse {
+        path: path.to_owned(),
+        message: e.to_string(),
+    })
+}
+
+/// Point correspondences of a homography pairs file.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct Pairs {
+    /// Image points, px.
+    pub image: Vec<Point2<f64>>,
+    /// Plane points, mm.
+    pub plane: Vec<Point2<f64>>,
+}
+
+impl Pairs {
+    /// Pairs from two equally long point lists (`None` if their lengths differ).
+    pub fn new(image: Vec<Point2<f64>>, plane: Vec<Point2<f64>>) -> Option<Self> {
+        (image.len() == plane.len()).then_some(Self { image, plane })
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PairsFile {
+    pairs: Vec<PairEntry>,
+}
+
+#[derive(Deserialize)]
+struct PairEntry {
+    image: [f64; 2],
+    plane: [f64; 2],
+}
+
+/// Read `{"pairs": [{"image": [u, v], "plane": [x, y]}, ...]}`.
+pub fn read_pairs(path: &Path) -> Result<Pairs, IoError> {
+    let file: PairsFile = read_json(path)?;
+    let mut image = Vec::with_capacity(file.pairs.len());
+    let mut plane = Vec::with_capacity(file.pairs.len());
+    for (i, p) in file.pairs.iter().enumerate() {
+        for (name, v) in [("image", p.image), ("plane", p.plane)] {
+            if v.iter().any(|c| !c.is_finite()) {
+                return Err(IoError::Field {
+                    path: path.to_owned(),
+                    field: format!("pairs[{i}].{name}"),
+                    reason: "not finite".into(),
+                });
+            }
+        }
+        image.push(Point2::new(p.image[0], p.image[1]));
+        plane.push(Point2::new(p.plane[0], p.plane[1]));
+    }
+    Ok(Pairs { image, plane })
+}
+
+/// The pairs file as JSON (for generators).
+pub fn pairs_json(pairs: &Pairs) -> Value {
+    let list: Vec<Value> = pairs
+        .image
+        .iter()
+        .zip(&pairs.plane)
+        .map(|(i, p)| json!({"image": [i.x, i.y], "plane": [p.x, p.y]}))
+        .collect();
+    json!({ "pairs": list })
+}
+
+/// A 3x3 matrix as an array of rows.
+pub fn matrix3_json(m: &Matrix3<f64>) -> Value {
+    json!([
+        [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+        [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+        [m[(2, 0)], m[(2, 1)], m[(2, 2)]]
+    ])
+}
+
+/// Check that every number in a JSON value is finite (serde_json writes NaN as null).
+pub fn ensure_finite(value: &Value, field: &str) -> Result<(), IoError> {
+    match value {
+        Value::Number(n) if n.as_f64().is_some_and(|v| !v.is_finite()) => {
+            Err(IoError::NonFiniteOutput {
+                field: field.to_owned(),
+            })
+        }
+        Value::Null => Err(IoError::NonFiniteOutput {
+            field: field.to_owned(),
+        }),
+        Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, v)| ensure_finite(v, &format!("{field}[{i}]"))),
+        Value::Object(o) => o
+            .iter()
+            .try_for_each(|(k, v)| ensure_finite(v, &format!("{field}.{k}"))),
+        _ => Ok(()),
+    }
+}
+
+/// The `spotcal homography` output object (contract fields plus extras).
+pub fn homography_json(h: &Homography, rms_px: f64, method: &str, refine: &str) -> Value {
+    json!({
+        "plane_from_image": matrix3_json(h.plane_from_image()),
+        "image_from_plane": matrix3_json(h.image_from_plane()),
+        "rms_px": rms_px,
+        "method": method,
+        "refine": refine,
+    })
+}
+
+/// Write JSON to a file, or to stdout when `path` is `None`.
+pub fn write_json(value: &Value, path: Option<&Path>) -> Result<(), IoError> {
+    ensure_finite(value, "output")?;
+    // serde_json's pretty printer cannot fail on a Value.
+    let text = serde_json::to_string_pretty(value).unwrap_or_default() + "\n";
+    match path {
+        Some(p) => std::fs::write(p, text).map_err(|source| IoError::Write {
+            path: p.to_owned(),
+            source,
+        }),
+        None => {
+            print!("{text}");
+            Ok(())
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ensure_finite_finds_nulls() {
+        assert!(ensure_finite(&json!({"a": [1.0, 2.0]}), "x").is_ok());
+        let err = ensure_finite(&json!({"a": [1.0, null]}), "x").unwrap_err();
+        assert!(err.to_string().contains("x.a[1]"));
+    }
+}

@@ -1,0 +1,39 @@
+//! # spotcal
+//!
+//! Single-camera planar metrology and camera-aided robot calibration. This facade
+//! re-exports the focused crates, so one dependency gives the whole toolkit:
+//!
+//! | module | crate | what |
+//! |---|---|---|
+//! | [`geometry`] | `spotcal-geometry` | homographies, camera model, rotations, rigid fits, least squares |
+//! | [`spots`] | `spotcal-spots` | bright-spot detection, sub-pixel centres and contours |
+//! | [`planar`] | `spotcal-planar` | LED layout, identification, camera calibration, planar pose |
+//! | [`laser`] | `spotcal-laser` | laser eye-to-hand-workspace calibration; AX=YB |
+//! | [`kinematics`] | `spotcal-kinematics` | PDTPM kinematics and kinematic calibration |
+//!
+//! [`io`] holds the file formats of the command-line contract (`cli-contract.md`); the
+//! domain crates never see paths or JSON.
+//!
+//! # Conventions
+//!
+//! Millimetres and radians; pixels x right, y down, the centre of the top-left pixel at
+//! (0, 0); frames named `a_from_b` (`p_a = R p_b + t`). See each crate's own
+//! `# Conventions` and `docs/conventions.md`.
+
+pub mod io;
+
+pub use spotcal_geometry as geometry;
+pub use spotcal_kinematics as kinematics;
+pub use spotcal_laser as laser;
+pub use spotcal_planar as planar;
+pub use spotcal_spots as spots;
+
+/// The names most programs need.
+pub mod prelude {
+    pub use spotcal_geometry::GeometryError;
+    pub use spotcal_geometry::camera::{Camera, Distortion, Intrinsics};
+    pub use spotcal_geometry::homography::{
+        Homography, MlConfig, MlEstimate, MsacConfig, dlt, estimate, harker, msac, refine_ml,
+    };
+    pub use spotcal_geometry::nalgebra::{Point2, Point3, Vector2, Vector3};
+}

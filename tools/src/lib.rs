@@ -1,0 +1,12 @@
+//! # spotcal-tools
+//!
+//! Synthetic data for spotcal's tests, noise studies and demo. Every generator uses the
+//! domain crates' own forward models (e.g. [`spotcal::geometry::camera::Camera::project`]),
+//! never a second copy, and draws its randomness from an injected seeded ChaCha8 RNG.
+//!
+//! # Conventions
+//!
+//! As the facade: mm, radians, pixels with the top-left pixel centre at (0, 0), frames
+//! `a_from_b`.
+
+pub mod plane_scene;
