@@ -123,7 +123,7 @@ fn normalised_pair(m: Matrix3<f64>) -> Result<(Matrix3<f64>, Matrix3<f64>)> {
         });
     }
     let m = m / norm;
-    if m.determinant().abs() < 1e-12 {
+    if rank_deficiency(&m) < 1e-12 {
         return Err(GeometryError::Degenerate {
             reason: "homography is singular (are the points collinear?)".into(),
         });
@@ -132,6 +132,29 @@ fn normalised_pair(m: Matrix3<f64>) -> Result<(Matrix3<f64>, Matrix3<f64>)> {
         reason: "homography is singular".into(),
     })?;
     Ok((scale_22(m), scale_22(inv)))
+}
+
+/// |det| of `m` after equilibrating rows and columns to unit norm: 1 for a scaled
+/// orthogonal matrix, 0 for a singular one, and unchanged by scaling the coordinates of
+/// either frame (a homography between pixels and millimetres has entries of very
+/// different sizes, so a plain determinant test would be unit-dependent).
+fn rank_deficiency(m: &Matrix3<f64>) -> f64 {
+    let mut e = *m;
+    for _ in 0..4 {
+        for mut r in e.row_iter_mut() {
+            let n = r.norm();
+            if n > 0.0 {
+                r /= n;
+            }
+        }
+        for mut c in e.column_iter_mut() {
+            let n = c.norm();
+            if n > 0.0 {
+                c /= n;
+            }
+        }
+    }
+    e.determinant().abs()
 }
 
 fn scale_22(m: Matrix3<f64>) -> Matrix3<f64> {

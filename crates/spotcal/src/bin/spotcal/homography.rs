@@ -29,6 +29,7 @@ pub(crate) enum Refine {
 
 /// Estimate `plane_from_image` and `image_from_plane` from point pairs.
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 pub(crate) struct Args {
     /// JSON file `{"pairs": [{"image": [u, v], "plane": [x, y]}, ...]}` (n >= 4).
     #[arg(long, value_name = "FILE")]

@@ -12,7 +12,7 @@ use clap::{Parser, Subcommand};
 
 /// Single-camera planar metrology and camera-aided robot calibration.
 #[derive(Parser)]
-#[command(name = "spotcal", version, about)]
+#[command(name = "spotcal", version, about, allow_negative_numbers = true)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -63,9 +63,10 @@ fn main() -> ExitCode {
                 eprint!("{e}");
                 return ExitCode::from(2);
             }
-            // One line: clap's first line names the argument and the problem.
+            // One line: clap's message up to its usage block, folded.
             let text = e.to_string();
-            let line = text.lines().next().unwrap_or("invalid arguments");
+            let head = text.split("\n\n").next().unwrap_or("invalid arguments");
+            let line = head.split_whitespace().collect::<Vec<_>>().join(" ");
             eprintln!("spotcal: {}", line.trim_start_matches("error: "));
             return ExitCode::from(2);
         }
