@@ -3,6 +3,9 @@
 //! Group `homography`: `harker` (closed form), `dlt` (normalised DLT), `ml` (the full
 //! default estimate: Harker, then ML refinement), each at n in {4, 7, 10, 50}.
 
+// Tests and benchmarks may panic on a broken invariant: that is a failure report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};

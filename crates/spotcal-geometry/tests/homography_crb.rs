@@ -7,6 +7,9 @@
 //! (h9 = 1), taken by central differences of the model so that it does not share code
 //! with the estimator.
 
+// Tests and benchmarks may panic on a broken invariant: that is a failure report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use nalgebra::{
     DMatrix, Isometry3, Matrix3, Point2, Point3, Translation3, UnitQuaternion, Vector3,
 };

@@ -4,6 +4,9 @@
 //! to 60 degrees, any roll), four jittered corners of the field (never three collinear)
 //! plus random interior points, all of which are in view.
 
+// Tests and benchmarks may panic on a broken invariant: that is a failure report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use nalgebra::{Isometry3, Matrix3, Point2, Point3, Translation3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use spotcal_geometry::camera::{Camera, Distortion, Intrinsics};
@@ -174,7 +177,7 @@ proptest! {
             &s.truth, &s.image, &s.plane, &MlConfig::default().pixel_sigma(0.5),
         ).expect("valid");
         let cov = est.covariance.expect("sigma given");
-        prop_assert!(cov.image_from_plane().clone().cholesky().is_some());
+        prop_assert!((*cov.image_from_plane()).cholesky().is_some());
         let c = cov.plane_point(&s.image[0], None).expect("finite");
         prop_assert!(c[(0, 0)] > 0.0 && c[(1, 1)] > 0.0 && c.determinant() > 0.0);
     }

@@ -2,6 +2,9 @@
 //! are drawn inside their ranges, axes on the sphere from two angles, and point sets
 //! always contain three non-collinear anchors scaled to the box.
 
+// Tests and benchmarks may panic on a broken invariant: that is a failure report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use nalgebra::{
     Isometry2, Isometry3, Point2, Point3, Rotation3, Translation3, UnitQuaternion, Vector2, Vector3,
 };

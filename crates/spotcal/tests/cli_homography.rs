@@ -1,6 +1,9 @@
 //! End-to-end tests of `spotcal homography` against the contract
 //! (`../shared/cli-contract.md`) and the golden fixture in `fixtures/homography/`.
 
+// Tests and benchmarks may panic on a broken invariant: that is a failure report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
