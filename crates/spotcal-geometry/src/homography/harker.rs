@@ -9,7 +9,7 @@
 
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, SymmetricEigen, Vector2, Vector3};
 
-use super::{Homography, validate};
+use super::{Homography, Normalised, validate};
 use crate::{GeometryError, Result};
 
 /// Estimate `plane_from_image` with the Harker-O'Leary closed form (spec section 1,
@@ -27,7 +27,14 @@ pub fn harker(
     plane: &[nalgebra::Point2<f64>],
 ) -> Result<Homography> {
     let nd = validate(image, plane)?;
-    let n = image.len() as f64;
+    let h_n = harker_normalised(&nd)?;
+    // Step 7: denormalise, plane_from_image = T_pl^-1 H~ T_img.
+    Homography::from_plane_from_image(nd.plane_t.inverse_matrix() * h_n * nd.image_t.matrix())
+}
+
+/// Steps 2-6 on validated, normalised points: `plane_n_from_image_n`, `|g3| = 1`.
+pub(crate) fn harker_normalised(nd: &Normalised) -> Result<Matrix3<f64>> {
+    let n = nd.image.len() as f64;
 
     // Step 2-3: accumulate every sum the 2n x 3 matrix D needs, without forming it.
     // Source p = (x, y) normalised image points; target (x', y') normalised plane points.
@@ -89,10 +96,9 @@ pub fn harker(
     let h45 = -(ptp_inv * ptmy * g3);
     let h3 = -(mean_x.x * g3.x + mean_x.y * g3.y);
     let h6 = -(mean_y.x * g3.x + mean_y.y * g3.y);
-    let h_n = Matrix3::new(h12.x, h12.y, h3, h45.x, h45.y, h6, g3.x, g3.y, g3.z);
-
-    // Step 7: denormalise, plane_from_image = T_pl^-1 H~ T_img.
-    Homography::from_plane_from_image(nd.plane_t.inverse_matrix() * h_n * nd.image_t.matrix())
+    Ok(Matrix3::new(
+        h12.x, h12.y, h3, h45.x, h45.y, h6, g3.x, g3.y, g3.z,
+    ))
 }
 
 #[cfg(test)]

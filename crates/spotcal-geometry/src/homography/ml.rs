@@ -11,9 +11,10 @@
 //! matrices: no allocation per iteration (see `docs/decisions.md` for why this hot path
 //! does not use the generic [`crate::lsq`] solver).
 
-use nalgebra::{Matrix2, Matrix3, Point2, SMatrix, SVector, Vector3};
+use nalgebra::{Matrix2, Matrix3, Point2, SMatrix, SVector, Vector2, Vector3};
 
-use super::{Homography, harker, validate};
+use super::harker::harker_normalised;
+use super::{Homography, Normalised, validate};
 use crate::{GeometryError, Result};
 
 type Matrix8 = SMatrix<f64, 8, 8>;
@@ -187,8 +188,13 @@ fn image_point_jacobian(g: &Matrix3<f64>, p: &Point2<f64>) -> Option<SMatrix<f64
 /// Corresponds to OpenCV's `cv::findHomography(src, dst, 0)` (DLT + LM) with the closed
 /// form swapped for Harker's.
 pub fn estimate(image: &[Point2<f64>], plane: &[Point2<f64>]) -> Result<MlEstimate> {
-    let initial = harker(image, plane)?;
-    refine_ml(&initial, image, plane, &MlConfig::default())
+    // Validate and normalise once for both stages.
+    let nd = validate(image, plane)?;
+    let hn = harker_normalised(&nd)?;
+    let gn = hn.try_inverse().ok_or_else(|| GeometryError::Degenerate {
+        reason: "homography is singular (are the points collinear?)".into(),
+    })?;
+    refine_normalised(&nd, gn, &MlConfig::default())
 }
 
 /// Refine `initial` to the maximum-likelihood homography (see the module docs).
@@ -211,9 +217,14 @@ pub fn refine_ml(
         });
     }
     let nd = validate(image, plane)?;
-    let s_img = nd.image_t.scale;
-    // G_n = T_img G T_pl^-1, scaled so that [2][2] = 1.
+    // G_n = T_img G T_pl^-1.
     let gn = nd.image_t.matrix() * initial.image_from_plane() * nd.plane_t.inverse_matrix();
+    refine_normalised(&nd, gn, config)
+}
+
+/// The LM loop on normalised points from `gn = image_n_from_plane_n` (any scale).
+fn refine_normalised(nd: &Normalised, gn: Matrix3<f64>, config: &MlConfig) -> Result<MlEstimate> {
+    let s_img = nd.image_t.scale;
     if !(gn[(2, 2)].abs() > 1e-8 * gn.norm()) {
         return Err(GeometryError::Degenerate {
             reason: "initial homography maps the plane points' centroid to infinity".into(),
@@ -237,7 +248,8 @@ pub fn refine_ml(
             reason: "initial homography puts a plane point at or beyond the horizon".into(),
         })?;
 
-    let mut mu = 1e-6 * max_diag(&sys.jtj);
+    // Marquardt scaling: the damping term is mu * diag(J^T J), so mu is dimensionless.
+    let mut mu = 1e-6;
     let mut nu = 2.0;
     let mut iterations = 0;
     let mut converged = false;
@@ -303,17 +315,18 @@ pub fn refine_ml(
     let g_pix_raw = nd.image_t.inverse_matrix() * gn * nd.plane_t.matrix();
     let homography = Homography::from_image_from_plane(g_pix_raw)?;
 
-    let n = image.len();
+    let n = nd.image.len();
     let rms_px = (sys.ss / n as f64).sqrt() / s_img;
     let sigma_px = (n > 4).then(|| (sys.ss / (2 * n - 8) as f64).sqrt() / s_img);
     let covariance = match config.pixel_sigma.or(sigma_px) {
         Some(sigma) => {
             let inv = sys
                 .jtj
-                .try_inverse()
+                .cholesky()
                 .ok_or_else(|| GeometryError::Degenerate {
                     reason: "normal equations of the ML homography are singular".into(),
-                })?;
+                })?
+                .inverse();
             let sigma_n = sigma * s_img;
             let cov_n = inv * (sigma_n * sigma_n);
             // d g_pix / d g_n for g_pix = vec8(M / M22), M = T_img^-1 G_n T_pl.
@@ -321,9 +334,8 @@ pub fn refine_ml(
             let m22 = g_pix_raw[(2, 2)];
             let mut a = Matrix8::zeros();
             for k in 0..8 {
-                let mut e = Matrix3::zeros();
-                e[(k / 3, k % 3)] = 1.0;
-                let dm = ti * e * tp;
+                // T_img^-1 E_rc T_pl = (column r of T_img^-1)(row c of T_pl).
+                let dm = ti.column(k / 3) * tp.row(k % 3);
                 let d = dm / m22 - g_pix_raw * (dm[(2, 2)] / (m22 * m22));
                 for j in 0..8 {
                     a[(j, k)] = d[(j / 3, j % 3)];
@@ -360,35 +372,61 @@ struct Normal {
     ss: f64,
 }
 
-fn max_diag(m: &Matrix8) -> f64 {
-    (0..8).map(|k| m[(k, k)]).fold(0.0, f64::max)
-}
-
 /// Accumulate J^T J, J^T r and the sum of squares; `None` if a depth is not positive.
+///
+/// Per point, with `q = (X, Y, 1) / w`, the two Jacobian rows are
+/// `ju = [q, 0, -u q_xy]` and `jv = [0, q, -v q_xy]`, so `J^T J` has two equal 3x3
+/// diagonal blocks `sum q q^T`, a zero off-diagonal block, and 3x2 / 2x2 blocks in the
+/// last two columns: about 30 products per point instead of 128 for two dense updates.
 #[inline]
 fn accumulate(g: &Vector8, plane: &[Point2<f64>], image: &[Point2<f64>]) -> Option<Normal> {
-    let mut jtj = Matrix8::zeros();
+    let mut qq = Matrix3::zeros(); // sum q q^T
+    let mut uq = SMatrix::<f64, 3, 2>::zeros(); // sum u q q_xy^T
+    let mut vq = SMatrix::<f64, 3, 2>::zeros(); // sum v q q_xy^T
+    let mut ww = Matrix2::zeros(); // sum (u^2 + v^2) q_xy q_xy^T
     let mut jtr = Vector8::zeros();
     let mut ss = 0.0;
-    for (q, p) in plane.iter().zip(image) {
-        let w = g[6] * q.x + g[7] * q.y + 1.0;
+    for (pt, p) in plane.iter().zip(image) {
+        let w = g[6] * pt.x + g[7] * pt.y + 1.0;
         if !(w > 1e-12) {
             return None;
         }
         let iw = 1.0 / w;
-        let u = (g[0] * q.x + g[1] * q.y + g[2]) * iw;
-        let v = (g[3] * q.x + g[4] * q.y + g[5]) * iw;
+        let u = (g[0] * pt.x + g[1] * pt.y + g[2]) * iw;
+        let v = (g[3] * pt.x + g[4] * pt.y + g[5]) * iw;
         let (ru, rv) = (u - p.x, v - p.y);
         ss += ru * ru + rv * rv;
-        let (a, b, c) = (q.x * iw, q.y * iw, iw);
-        let ju = Vector8::from([a, b, c, 0.0, 0.0, 0.0, -u * a, -u * b]);
-        let jv = Vector8::from([0.0, 0.0, 0.0, a, b, c, -v * a, -v * b]);
-        // Symmetric rank-2 update; nalgebra's ger on fixed sizes is unrolled.
-        jtj.ger(1.0, &ju, &ju, 1.0);
-        jtj.ger(1.0, &jv, &jv, 1.0);
-        jtr += ju * ru + jv * rv;
+        let q = Vector3::new(pt.x * iw, pt.y * iw, iw);
+        let qxy = Vector2::new(q.x, q.y);
+        qq += q * q.transpose();
+        uq += (q * u) * qxy.transpose();
+        vq += (q * v) * qxy.transpose();
+        ww += qxy * qxy.transpose() * (u * u + v * v);
+        let (a, b) = (q * ru, q * rv);
+        let c = -(u * ru + v * rv);
+        jtr[0] += a.x;
+        jtr[1] += a.y;
+        jtr[2] += a.z;
+        jtr[3] += b.x;
+        jtr[4] += b.y;
+        jtr[5] += b.z;
+        jtr[6] += c * qxy.x;
+        jtr[7] += c * qxy.y;
     }
-    ss.is_finite().then_some(Normal { jtj, jtr, ss })
+    if !ss.is_finite() {
+        return None;
+    }
+    let mut jtj = Matrix8::zeros();
+    jtj.fixed_view_mut::<3, 3>(0, 0).copy_from(&qq);
+    jtj.fixed_view_mut::<3, 3>(3, 3).copy_from(&qq);
+    jtj.fixed_view_mut::<3, 2>(0, 6).copy_from(&(-uq));
+    jtj.fixed_view_mut::<3, 2>(3, 6).copy_from(&(-vq));
+    jtj.fixed_view_mut::<2, 3>(6, 0)
+        .copy_from(&(-uq.transpose()));
+    jtj.fixed_view_mut::<2, 3>(6, 3)
+        .copy_from(&(-vq.transpose()));
+    jtj.fixed_view_mut::<2, 2>(6, 6).copy_from(&ww);
+    Some(Normal { jtj, jtr, ss })
 }
 
 #[cfg(test)]
