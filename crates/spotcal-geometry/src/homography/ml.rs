@@ -286,7 +286,10 @@ fn refine_normalised(nd: &Normalised, gn: Matrix3<f64>, config: &MlConfig) -> Re
                 mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
                 nu = 2.0;
                 let small_step = delta.norm() <= 1e-12 * (g.norm() + 1e-12);
-                let small_gain = sys.ss - new.ss <= 1e-15 * sys.ss;
+                // Gauss-Newton converges quadratically here: once a step gains less than
+                // 1e-10 of the cost it moved the parameters by ~1e-5 of their standard
+                // deviation, and the next step would move them by far less.
+                let small_gain = sys.ss - new.ss <= 1e-10 * sys.ss;
                 g = g_new;
                 sys = new;
                 iterations += 1;

@@ -262,8 +262,14 @@ fn check_spread(what: &'static str, pts_n: &[Point2<f64>]) -> Result<()> {
 }
 
 fn check_no_three_collinear(what: &'static str, p: &[Point2<f64>]) -> Result<()> {
-    for skip in 0..p.len() {
-        let t: Vec<_> = (0..p.len()).filter(|&i| i != skip).collect();
+    // Only called with n = 4: the four triples are "all but one".
+    for skip in 0..p.len().min(4) {
+        let mut t = [0usize; 3];
+        let mut k = 0;
+        for i in (0..4).filter(|&i| i != skip) {
+            t[k] = i;
+            k += 1;
+        }
         let (a, b, c) = (p[t[0]], p[t[1]], p[t[2]]);
         let cross = (b - a).perp(&(c - a));
         // Normalised points have unit-order coordinates, so an absolute test is relative.
