@@ -1,38 +1,51 @@
 //! # spotcal-spots
 //!
-//! Bright-spot detection for LED markers and laser spots: robust background and noise,
-//! automatic threshold, 8-connected components, sub-pixel centres, sub-pixel contour
-//! points and direct ellipse fits.
+//! Bright-spot detection for LED markers and laser spots, where every later measurement
+//! begins: robust tiled background and noise, an automatic threshold (a multiple of the
+//! noise above the background, or Otsu, or a user value), 8-connected components over
+//! the whole frame in one pass, and per spot a sub-pixel centre (intensity-weighted
+//! centroid; a blurred-disc model fit for high-SNR spots), sub-pixel contour points at
+//! the half level, and a direct ellipse fit (Halir & Flusser 1998).
 //!
-//! **Status:** skeleton. The implementation is tracked in issue 3; until then this crate
-//! only fixes its place in the workspace, its conventions and its error type.
+//! ```no_run
+//! use spotcal_spots::{Detector, DetectorConfig, Frame};
+//! # fn main() -> Result<(), spotcal_spots::SpotsError> {
+//! let bytes = std::fs::read("leds.png").map_err(|e| spotcal_spots::SpotsError::Decode { reason: e.to_string() })?;
+//! let frame = Frame::decode(&bytes)?;
+//! let spots = Detector::new(DetectorConfig::default().min_area(5))?.detect(&frame)?;
+//! for s in &spots {
+//!     println!("{:.3} {:.3} r = {:.2}", s.centre.x, s.centre.y, s.radius);
+//! }
+//! # Ok(()) }
+//! ```
+//!
+//! [`render`] is the forward model of spot images (exact disc coverage, Gaussian blur,
+//! read noise, quantisation): the tests and `spotcal-tools` make their images with it.
 //!
 //! # Conventions
 //!
-//! - Pixels: x right, y down, the centre of the top-left pixel is (0, 0) (OpenCV).
-//! - Intensities in digital numbers (DN) of the input bit depth (8 or 16 bit).
+//! - Pixels: x right (column), y down (row); the centre of the top-left pixel is (0, 0)
+//!   (OpenCV's convention), so a pixel covers [x - 0.5, x + 0.5).
+//! - Intensities in digital numbers (DN) of the input bit depth (8 or 16 bit): 16-bit
+//!   data are never reduced to 8 bits.
+//! - Noise figures are standard deviations per pixel, DN.
+//! - Polarity: bright spots on a dark ground by default; dark discs on a bright ground
+//!   (printed circle grids) are handled by inverting the values (`Polarity::Dark`).
 
-use thiserror::Error;
+mod background;
+mod components;
+mod detector;
+mod disc_fit;
+mod error;
+mod frame;
+mod spot;
 
-/// Errors of `spotcal-spots`.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[non_exhaustive]
-pub enum SpotsError {
-    /// Fewer data than needed.
-    #[error("not enough points: needed {needed}, got {got}")]
-    NotEnoughPoints {
-        /// Minimum number required.
-        needed: usize,
-        /// Number supplied.
-        got: usize,
-    },
-    /// The data do not determine the answer.
-    #[error("degenerate configuration: {reason}")]
-    Degenerate {
-        /// What is degenerate.
-        reason: String,
-    },
-    /// An error from the geometry layer.
-    #[error(transparent)]
-    Geometry(#[from] spotcal_geometry::GeometryError),
-}
+pub mod contour;
+pub mod ellipse;
+pub mod render;
+
+pub use background::Background;
+pub use detector::{CentreChoice, Detector, DetectorConfig, LaserConfig, Polarity, Threshold};
+pub use error::{Result, SpotsError};
+pub use frame::{Frame, FrameView, Pixel};
+pub use spot::{CentreMethod, Spot};

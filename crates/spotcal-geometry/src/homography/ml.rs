@@ -88,7 +88,7 @@ pub struct HomographyCovariance {
 }
 
 impl HomographyCovariance {
-    /// 8x8 covariance of the entries of `image_from_plane` ([2][2] = 1).
+    /// 8x8 covariance of the entries of `image_from_plane` (`[2][2] = 1`).
     pub fn image_from_plane(&self) -> &SMatrix<f64, 8, 8> {
         &self.image_from_plane
     }
@@ -98,7 +98,7 @@ impl HomographyCovariance {
         self.sigma_px
     }
 
-    /// 8x8 covariance of the entries of `plane_from_image` ([2][2] = 1), propagated
+    /// 8x8 covariance of the entries of `plane_from_image` (`[2][2] = 1`), propagated
     /// through the inverse (`dH = -H dG H`).
     pub fn plane_from_image(&self) -> SMatrix<f64, 8, 8> {
         let h = &self.h;

@@ -1,0 +1,220 @@
+//! Sub-pixel centre of a high-SNR spot by fitting a blurred-disc model.
+//!
+//! An LED seen head-on is a uniform disc blurred by the optics and integrated by the
+//! pixel. Near its edge that is, to a very good approximation, a step smoothed by a
+//! Gaussian of width `s`:
+//!
+//! ```text
+//! mu(p) = b + A * Phi((R - |p - c|) / s)
+//! ```
+//!
+//! with centre c, radius R, amplitude A, background b and the standard normal CDF Phi.
+//! Least squares over the pixels of a band around the edge (where the position
+//! information is) is the maximum-likelihood estimate under Gaussian read noise, and it
+//! reaches the Cramér-Rao bound where the intensity-weighted centroid, which also sums the
+//! noise of the flat interior and of the background, does not (see the spots tests).
+//! Model errors are radially symmetric, so they change R and s, not c. Saturated pixels
+//! carry no information and are left out. OpenCV has no counterpart (`SimpleBlobDetector`
+//! returns centroids).
+
+use nalgebra::{Matrix2, Point2, SMatrix, SVector};
+
+type Matrix6 = SMatrix<f64, 6, 6>;
+type Vector6 = SVector<f64, 6>;
+
+/// Pixels of a window: coordinates and values in DN.
+pub(crate) struct Samples {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub v: Vec<f64>,
+}
+
+/// Starting values.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct DiscStart {
+    pub centre: Point2<f64>,
+    pub radius: f64,
+    pub amplitude: f64,
+    pub background: f64,
+    pub edge_width: f64,
+}
+
+/// A converged fit.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct DiscFit {
+    pub centre: Point2<f64>,
+    pub radius: f64,
+    pub amplitude: f64,
+    pub background: f64,
+    pub edge_width: f64,
+    /// Covariance of the centre, px^2, from the residual variance.
+    pub centre_cov: Matrix2<f64>,
+}
+
+/// Standard normal CDF and density. The CDF uses the Chebyshev fit of `erfc` from
+/// Numerical Recipes (`erfcc`, relative error < 1.2e-7: far below the read noise).
+#[inline]
+fn phi_cdf_pdf(z: f64) -> (f64, f64) {
+    let x = -z * std::f64::consts::FRAC_1_SQRT_2; // Phi(z) = erfc(x) / 2
+    let ax = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * ax);
+    let poly = -1.265_512_23
+        + t * (1.000_023_68
+            + t * (0.374_091_96
+                + t * (0.096_784_18
+                    + t * (-0.186_288_06
+                        + t * (0.278_868_07
+                            + t * (-1.135_203_98
+                                + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
+    let e = (-ax * ax).exp(); // = exp(-z^2 / 2)
+    let erfc_ax = t * e * poly.exp();
+    let erfc_x = if x >= 0.0 { erfc_ax } else { 2.0 - erfc_ax };
+    (0.5 * erfc_x, e * 0.398_942_280_401_432_7)
+}
+
+struct Normal6 {
+    jtj: Matrix6,
+    jtr: Vector6,
+    ss: f64,
+}
+
+fn accumulate(s: &Samples, th: &Vector6) -> Option<Normal6> {
+    let (cx, cy, r, a, b, w) = (th[0], th[1], th[2], th[3], th[4], th[5]);
+    if !(w > 0.05 && r > 0.0) {
+        return None;
+    }
+    let iw = 1.0 / w;
+    let mut jtj = Matrix6::zeros();
+    let mut jtr = Vector6::zeros();
+    let mut ss = 0.0;
+    for i in 0..s.v.len() {
+        let (dx, dy) = (s.x[i] - cx, s.y[i] - cy);
+        let rho = (dx * dx + dy * dy).sqrt().max(1e-9);
+        let z = (r - rho) * iw;
+        let (cdf, pdf) = phi_cdf_pdf(z);
+        let res = b + a * cdf - s.v[i];
+        ss += res * res;
+        let g = a * pdf * iw;
+        let j = Vector6::from([g * dx / rho, g * dy / rho, g, cdf, 1.0, -g * z]);
+        jtj.ger(1.0, &j, &j, 1.0);
+        jtr += j * res;
+    }
+    ss.is_finite().then_some(Normal6 { jtj, jtr, ss })
+}
+
+/// Levenberg-Marquardt fit; `None` if it fails or wanders off (then the caller keeps the
+/// centroid).
+pub(crate) fn fit_disc(s: &Samples, start: DiscStart) -> Option<DiscFit> {
+    let m = s.v.len();
+    if m < 12 {
+        return None;
+    }
+    let mut th = Vector6::from([
+        start.centre.x,
+        start.centre.y,
+        start.radius,
+        start.amplitude,
+        start.background,
+        start.edge_width,
+    ]);
+    let mut sys = accumulate(s, &th)?;
+    let mut mu = 1e-3;
+    let mut nu = 2.0;
+    let mut converged = false;
+    for _ in 0..50 {
+        let mut damped = sys.jtj;
+        for k in 0..6 {
+            damped[(k, k)] += mu * sys.jtj[(k, k)].max(1e-12);
+        }
+        let Some(chol) = damped.cholesky() else {
+            mu *= nu;
+            nu *= 2.0;
+            continue;
+        };
+        let delta = chol.solve(&(-sys.jtr));
+        let cand = th + delta;
+        match accumulate(s, &cand) {
+            Some(new) if new.ss < sys.ss => {
+                let gain = sys.ss - new.ss;
+                let small = delta[0].abs().max(delta[1].abs()) < 1e-7 || gain <= 1e-12 * sys.ss;
+                th = cand;
+                sys = new;
+                mu = (mu / 3.0).max(1e-12);
+                nu = 2.0;
+                if small {
+                    converged = true;
+                    break;
+                }
+            }
+            _ => {
+                if delta[0].abs().max(delta[1].abs()) < 1e-9 {
+                    converged = true;
+                    break;
+                }
+                mu *= nu;
+                nu *= 2.0;
+                if mu > 1e12 {
+                    break;
+                }
+            }
+        }
+    }
+    let moved = ((th[0] - start.centre.x).powi(2) + (th[1] - start.centre.y).powi(2)).sqrt();
+    if !converged || moved > 2.0 || !(th[2] > 0.0) || !(th[3] > 0.0) || !(th[5] > 0.05) {
+        return None;
+    }
+    let inv = sys.jtj.cholesky()?.inverse();
+    let s2 = sys.ss / (m - 6) as f64;
+    let centre_cov = inv.fixed_view::<2, 2>(0, 0) * s2;
+    Some(DiscFit {
+        centre: Point2::new(th[0], th[1]),
+        radius: th[2],
+        amplitude: th[3],
+        background: th[4],
+        edge_width: th[5],
+        centre_cov,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normal_cdf_is_accurate() {
+        for (z, want) in [(0.0, 0.5), (1.0, 0.841_344_746_068_542_9), (-2.0, 0.022_750_131_948_179_2)] {
+            let (c, _) = phi_cdf_pdf(z);
+            assert!((c - want).abs() < 1e-7, "{z}: {c}");
+        }
+        let (_, p) = phi_cdf_pdf(1.0);
+        assert!((p - 0.241_970_724_519_143_4).abs() < 1e-15);
+    }
+
+    #[test]
+    fn fits_its_own_model_exactly() {
+        let (c, r, a, b, w) = (Point2::new(20.3, 19.6), 6.2, 150.0, 10.0, 0.9);
+        let mut s = Samples { x: vec![], y: vec![], v: vec![] };
+        for y in 8..32 {
+            for x in 8..32 {
+                let rho = ((x as f64 - c.x).powi(2) + (y as f64 - c.y).powi(2)).sqrt();
+                s.x.push(x as f64);
+                s.y.push(y as f64);
+                s.v.push(b + a * phi_cdf_pdf((r - rho) / w).0);
+            }
+        }
+        let start = DiscStart {
+            centre: Point2::new(20.0, 20.0),
+            radius: 5.0,
+            amplitude: 120.0,
+            background: 12.0,
+            edge_width: 1.2,
+        };
+        // Exact data: ss = 0 makes the covariance 0/0; add a tiny ripple.
+        for (i, v) in s.v.iter_mut().enumerate() {
+            *v += 1e-6 * ((i % 3) as f64 - 1.0);
+        }
+        let f = fit_disc(&s, start).unwrap();
+        assert!((f.centre - c).norm() < 1e-6, "{:?}", f.centre);
+        assert!((f.radius - r).abs() < 1e-6 && (f.edge_width - w).abs() < 1e-6);
+    }
+}

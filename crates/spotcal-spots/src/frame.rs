@@ -1,0 +1,213 @@
+//! Grayscale frames at their native bit depth.
+//!
+//! Spots are measured in the digital numbers (DN) of the input: 16-bit images are never
+//! crushed to 8 bits. Colour images are converted to luma (Rec. 709 weights, `image`'s
+//! `to_luma8` / `to_luma16`), keeping their depth.
+
+use image::DynamicImage;
+
+use crate::{Result, SpotsError};
+
+/// Pixel types the detector works on directly.
+pub trait Pixel: Copy + Into<f64> + Send + Sync + 'static {
+    /// Largest representable value (saturation level).
+    const MAX: f64;
+    /// `MAX - self`: turns dark discs on a bright ground into bright spots.
+    fn invert(self) -> Self;
+}
+
+impl Pixel for u8 {
+    const MAX: f64 = 255.0;
+    fn invert(self) -> Self {
+        u8::MAX - self
+    }
+}
+
+impl Pixel for u16 {
+    const MAX: f64 = 65535.0;
+    fn invert(self) -> Self {
+        u16::MAX - self
+    }
+}
+
+/// A borrowed row-major grayscale image.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameView<'a, T: Pixel> {
+    data: &'a [T],
+    width: usize,
+    height: usize,
+}
+
+impl<'a, T: Pixel> FrameView<'a, T> {
+    /// Wrap a row-major buffer; errors if `data.len() != width * height`.
+    pub fn new(data: &'a [T], width: usize, height: usize) -> Result<Self> {
+        let expected = width.checked_mul(height).ok_or(SpotsError::BufferSize {
+            expected: usize::MAX,
+            got: data.len(),
+        })?;
+        if data.len() != expected {
+            return Err(SpotsError::BufferSize {
+                expected,
+                got: data.len(),
+            });
+        }
+        Ok(Self {
+            data,
+            width,
+            height,
+        })
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The pixels, row-major.
+    pub fn data(&self) -> &'a [T] {
+        self.data
+    }
+
+    /// One row.
+    #[inline]
+    pub fn row(&self, y: usize) -> &'a [T] {
+        &self.data[y * self.width..(y + 1) * self.width]
+    }
+
+    /// One pixel as f64.
+    #[inline]
+    pub fn get(&self, x: usize, y: usize) -> f64 {
+        self.data[y * self.width + x].into()
+    }
+}
+
+/// An owned grayscale frame, 8 or 16 bits.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Frame {
+    /// 8-bit pixels.
+    Gray8 {
+        /// Width in pixels.
+        width: usize,
+        /// Height in pixels.
+        height: usize,
+        /// Row-major pixels.
+        data: Vec<u8>,
+    },
+    /// 16-bit pixels.
+    Gray16 {
+        /// Width in pixels.
+        width: usize,
+        /// Height in pixels.
+        height: usize,
+        /// Row-major pixels.
+        data: Vec<u16>,
+    },
+}
+
+impl Frame {
+    /// Decode PNG, TIFF, PGM/PNM, BMP or JPEG bytes (format guessed from the content).
+    pub fn decode(bytes: &[u8]) -> Result<Self> {
+        let img = image::load_from_memory(bytes).map_err(|e| SpotsError::Decode {
+            reason: e.to_string(),
+        })?;
+        Ok(Self::from_dynamic(img))
+    }
+
+    /// Convert a decoded image: 8-bit (and colour 8-bit) to `Gray8`, anything deeper to
+    /// `Gray16`.
+    pub fn from_dynamic(img: DynamicImage) -> Self {
+        let (width, height) = (img.width() as usize, img.height() as usize);
+        match img {
+            DynamicImage::ImageLuma8(b) => Frame::Gray8 {
+                width,
+                height,
+                data: b.into_raw(),
+            },
+            DynamicImage::ImageLumaA8(_) | DynamicImage::ImageRgb8(_) | DynamicImage::ImageRgba8(_) => {
+                Frame::Gray8 {
+                    width,
+                    height,
+                    data: img.to_luma8().into_raw(),
+                }
+            }
+            DynamicImage::ImageLuma16(b) => Frame::Gray16 {
+                width,
+                height,
+                data: b.into_raw(),
+            },
+            other => Frame::Gray16 {
+                width,
+                height,
+                data: other.to_luma16().into_raw(),
+            },
+        }
+    }
+
+    /// An 8-bit frame from raw pixels.
+    pub fn gray8(width: usize, height: usize, data: Vec<u8>) -> Result<Self> {
+        FrameView::new(&data, width, height)?;
+        Ok(Frame::Gray8 {
+            width,
+            height,
+            data,
+        })
+    }
+
+    /// A 16-bit frame from raw pixels.
+    pub fn gray16(width: usize, height: usize, data: Vec<u16>) -> Result<Self> {
+        FrameView::new(&data, width, height)?;
+        Ok(Frame::Gray16 {
+            width,
+            height,
+            data,
+        })
+    }
+
+    /// Width in pixels.
+    pub fn width(&self) -> usize {
+        match self {
+            Frame::Gray8 { width, .. } | Frame::Gray16 { width, .. } => *width,
+        }
+    }
+
+    /// Height in pixels.
+    pub fn height(&self) -> usize {
+        match self {
+            Frame::Gray8 { height, .. } | Frame::Gray16 { height, .. } => *height,
+        }
+    }
+
+    /// Bits per pixel: 8 or 16.
+    pub fn bit_depth(&self) -> u32 {
+        match self {
+            Frame::Gray8 { .. } => 8,
+            Frame::Gray16 { .. } => 16,
+        }
+    }
+
+    /// Saturation level in DN.
+    pub fn max_value(&self) -> f64 {
+        match self {
+            Frame::Gray8 { .. } => <u8 as Pixel>::MAX,
+            Frame::Gray16 { .. } => <u16 as Pixel>::MAX,
+        }
+    }
+
+    /// Pixel (x, y) in DN, `None` outside the frame.
+    pub fn get(&self, x: usize, y: usize) -> Option<f64> {
+        if x >= self.width() || y >= self.height() {
+            return None;
+        }
+        let i = y * self.width() + x;
+        Some(match self {
+            Frame::Gray8 { data, .. } => data[i] as f64,
+            Frame::Gray16 { data, .. } => data[i] as f64,
+        })
+    }
+}
