@@ -21,6 +21,10 @@ pub struct Background {
     pub rows: usize,
     /// Median level per tile, row-major.
     pub levels: Vec<f64>,
+    /// Robust spread per tile, `1.4826 MAD` of the tile's samples, DN: pixel noise plus
+    /// background texture (floor texture, vignetting within a tile). Thresholds use the
+    /// larger of this and [`Background::noise`].
+    pub spread: Vec<f64>,
     /// Noise standard deviation, DN (floored at the quantisation noise 1/sqrt(12)).
     pub noise: f64,
 }
@@ -34,6 +38,7 @@ impl Background {
         let cols = w.div_ceil(tile).max(1);
         let rows = h.div_ceil(tile).max(1);
         let mut levels = Vec::with_capacity(cols * rows);
+        let mut spread = Vec::with_capacity(cols * rows);
         let mut buf: Vec<f64> = Vec::with_capacity((tile / step + 1) * (tile / step + 1));
         let mut diffs: Vec<f64> = Vec::with_capacity(w * h / (step * step) + 1);
         for ty in 0..rows {
@@ -60,7 +65,12 @@ impl Background {
                     // A tile smaller than the sampling step: sample its corner.
                     buf.push(img.get(x0, y0));
                 }
-                levels.push(median(&mut buf));
+                let level = median(&mut buf);
+                levels.push(level);
+                for v in buf.iter_mut() {
+                    *v = (*v - level).abs();
+                }
+                spread.push(1.4826 * median(&mut buf));
             }
         }
         let noise = if diffs.is_empty() {
@@ -77,6 +87,7 @@ impl Background {
             cols,
             rows,
             levels,
+            spread,
             noise: noise.max(1.0 / 12f64.sqrt()),
         }
     }
@@ -126,7 +137,13 @@ mod tests {
         for (i, v) in data.iter_mut().enumerate() {
             s = s.wrapping_mul(1664525).wrapping_add(1013904223);
             let u = ((s >> 8) % 1000) as f64 / 1000.0;
-            let n = if u < 0.25 { -1.0 } else if u < 0.75 { 0.0 } else { 1.0 };
+            let n = if u < 0.25 {
+                -1.0
+            } else if u < 0.75 {
+                0.0
+            } else {
+                1.0
+            };
             *v = (20.0 + n) as u8;
             let (x, y) = (i % w, i / w);
             if (40..50).contains(&x) && (40..50).contains(&y) {

@@ -153,3 +153,132 @@ mod tests {
         assert!(c.iter().all(|c| c.area == 4 || c.area == 2));
     }
 }
+
+/// Split a component that holds several peaks (multi-threshold deblending, after
+/// SExtractor): raise the threshold in `levels` steps from `base` to the peak; at the
+/// first level where the component falls apart into two or more significant parts
+/// (each with at least `min_area` pixels and a peak at least `min_rise` above that
+/// level), return the parts, each deblended again. Otherwise return the component.
+/// `value(x, y)` reads the frame.
+pub(crate) fn deblend(
+    comp: &Component,
+    value: &impl Fn(usize, usize) -> f64,
+    base: f64,
+    levels: usize,
+    min_area: usize,
+    min_rise: f64,
+) -> Vec<Component> {
+    let mut peak = f64::NEG_INFINITY;
+    for r in &comp.runs {
+        for x in r.x0..r.x1 {
+            peak = peak.max(value(x, r.y));
+        }
+    }
+    if comp.area < 2 * min_area.max(1) || !(peak - base > 2.0 * min_rise) {
+        return vec![comp.clone()];
+    }
+    // Rows of the component, in order (runs were produced in raster order).
+    let height = comp.y1 - comp.y0 + 1;
+    let mut rows: Vec<Vec<Run>> = vec![Vec::new(); height];
+    for r in &comp.runs {
+        rows[r.y - comp.y0].push(*r);
+    }
+    for k in 1..levels {
+        let t = base + (peak - base) * k as f64 / levels as f64;
+        let parts = label(height, |yy, out| {
+            let y = comp.y0 + yy;
+            for r in &rows[yy] {
+                let mut start = None;
+                for x in r.x0..r.x1 {
+                    match (value(x, y) > t, start) {
+                        (true, None) => start = Some(x),
+                        (false, Some(s)) => {
+                            out.push(Run { y, x0: s, x1: x });
+                            start = None;
+                        }
+                        _ => {}
+                    }
+                }
+                if let Some(s) = start {
+                    out.push(Run { y, x0: s, x1: r.x1 });
+                }
+            }
+        });
+        let significant: Vec<Component> = parts
+            .into_iter()
+            .filter(|p| {
+                let top = p
+                    .runs
+                    .iter()
+                    .flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y)))
+                    .map(|(x, y)| value(x, y))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                p.area >= min_area && top - t >= min_rise
+            })
+            .collect();
+        if significant.len() >= 2 {
+            return significant
+                .iter()
+                .flat_map(|p| deblend(p, value, t, levels, min_area, min_rise))
+                .collect();
+        }
+    }
+    vec![comp.clone()]
+}
+
+#[cfg(test)]
+mod deblend_tests {
+    use super::*;
+
+    #[test]
+    fn two_touching_peaks_are_split_and_a_single_peak_is_not() {
+        // Two Gaussian bumps 10 px apart on a 40 x 20 grid, joined at a low level.
+        let (w, h) = (40usize, 20usize);
+        let f = |x: usize, y: usize| {
+            let g = |cx: f64| (-((x as f64 - cx).powi(2) + (y as f64 - 10.0).powi(2)) / 8.0).exp();
+            100.0 * (g(15.0) + g(25.0))
+        };
+        let comps = label(h, |y, out| {
+            let mut start = None;
+            for x in 0..w {
+                match (f(x, y) > 5.0, start) {
+                    (true, None) => start = Some(x),
+                    (false, Some(s)) => {
+                        out.push(Run { y, x0: s, x1: x });
+                        start = None;
+                    }
+                    _ => {}
+                }
+            }
+            if let Some(s) = start {
+                out.push(Run { y, x0: s, x1: w });
+            }
+        });
+        assert_eq!(comps.len(), 1);
+        let parts = deblend(&comps[0], &f, 5.0, 16, 3, 3.0);
+        assert_eq!(parts.len(), 2);
+        let single = |x: usize, y: usize| {
+            f(x, y).min(
+                100.0 * (-((x as f64 - 15.0).powi(2) + (y as f64 - 10.0).powi(2)) / 8.0).exp()
+                    + 1.0,
+            )
+        };
+        let one = label(h, |y, out| {
+            let mut start = None;
+            for x in 0..w {
+                match (single(x, y) > 5.0, start) {
+                    (true, None) => start = Some(x),
+                    (false, Some(s)) => {
+                        out.push(Run { y, x0: s, x1: x });
+                        start = None;
+                    }
+                    _ => {}
+                }
+            }
+            if let Some(s) = start {
+                out.push(Run { y, x0: s, x1: w });
+            }
+        });
+        assert_eq!(deblend(&one[0], &single, 5.0, 16, 3, 3.0).len(), 1);
+    }
+}

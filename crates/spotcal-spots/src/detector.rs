@@ -3,7 +3,7 @@
 use nalgebra::Point2;
 
 use crate::background::{Background, median};
-use crate::components::{Component, Run, label};
+use crate::components::{Component, Run, deblend, label};
 use crate::contour::iso_contours;
 use crate::disc_fit::{DiscStart, Samples, fit_disc};
 use crate::ellipse::fit_ellipse;
@@ -110,6 +110,9 @@ pub struct DetectorConfig {
     pub contours: bool,
     /// Laser mode (one dominant spot). Default off.
     pub laser: Option<LaserConfig>,
+    /// Split components holding several peaks (multi-threshold deblending, 32 levels;
+    /// parts need `min_area` pixels and 5 noise sigmas of rise). Default true.
+    pub deblend: bool,
 }
 
 impl Default for DetectorConfig {
@@ -127,6 +130,7 @@ impl Default for DetectorConfig {
             centre: CentreChoice::Auto,
             contours: true,
             laser: None,
+            deblend: true,
         }
     }
 }
@@ -187,6 +191,11 @@ impl DetectorConfig {
         self.contours = on;
         self
     }
+    /// Switch deblending on or off.
+    pub fn deblend(mut self, on: bool) -> Self {
+        self.deblend = on;
+        self
+    }
     /// Switch to laser mode.
     pub fn laser(mut self, l: LaserConfig) -> Self {
         self.laser = Some(l);
@@ -197,7 +206,10 @@ impl DetectorConfig {
         let bad = |name, reason: String| Err(SpotsError::InvalidParameter { name, reason });
         match self.threshold {
             Threshold::Auto { k_sigma } if !(k_sigma.is_finite() && k_sigma > 0.0) => {
-                return bad("threshold", format!("k_sigma must be positive, got {k_sigma}"));
+                return bad(
+                    "threshold",
+                    format!("k_sigma must be positive, got {k_sigma}"),
+                );
             }
             Threshold::Value(v) if !v.is_finite() => {
                 return bad("threshold", format!("must be finite, got {v}"));
@@ -211,17 +223,26 @@ impl DetectorConfig {
             );
         }
         if !(0.0..=1.0).contains(&self.min_axis_ratio) {
-            return bad("min_axis_ratio", format!("must be in [0, 1], got {}", self.min_axis_ratio));
+            return bad(
+                "min_axis_ratio",
+                format!("must be in [0, 1], got {}", self.min_axis_ratio),
+            );
         }
         if !(self.min_contrast.is_finite() && self.min_contrast >= 0.0) {
-            return bad("min_contrast", format!("must be >= 0, got {}", self.min_contrast));
+            return bad(
+                "min_contrast",
+                format!("must be >= 0, got {}", self.min_contrast),
+            );
         }
         if self.tile < 8 {
             return bad("tile", format!("must be at least 8 px, got {}", self.tile));
         }
         if let Some(l) = self.laser {
             if !(l.smoothing_sigma.is_finite() && (0.0..=50.0).contains(&l.smoothing_sigma)) {
-                return bad("smoothing_sigma", format!("must be in [0, 50], got {}", l.smoothing_sigma));
+                return bad(
+                    "smoothing_sigma",
+                    format!("must be in [0, 50], got {}", l.smoothing_sigma),
+                );
             }
             if !(l.fraction > 0.0 && l.fraction < 1.0) {
                 return bad("fraction", format!("must be in (0, 1), got {}", l.fraction));
@@ -297,16 +318,33 @@ impl Detector {
                 .collect());
         }
         let thresholds: Vec<f64> = match cfg.threshold {
-            Threshold::Auto { k_sigma } => bg.levels.iter().map(|l| l + k_sigma * bg.noise).collect(),
+            Threshold::Auto { k_sigma } => bg
+                .levels
+                .iter()
+                .zip(&bg.spread)
+                .map(|(l, s)| l + k_sigma * s.max(bg.noise))
+                .collect(),
             Threshold::Otsu => vec![otsu(view, (tile / 8).max(1)); bg.levels.len()],
             Threshold::Value(v) => vec![v; bg.levels.len()],
         };
-        let comps = segment(view, &bg, &thresholds);
-        let mut spots = Vec::new();
-        for (i, c) in comps.iter().enumerate() {
+        let raw = segment(view, &bg, &thresholds);
+        let value = |x: usize, y: usize| view.get(x, y);
+        let mut comps = Vec::with_capacity(raw.len());
+        for c in &raw {
             if c.area < cfg.min_area || c.area > cfg.max_area {
                 continue;
             }
+            if cfg.deblend {
+                // Start just above the component's own threshold.
+                let base = thresholds[(c.y0 / bg.tile).min(bg.rows - 1) * bg.cols
+                    + (c.x0 / bg.tile).min(bg.cols - 1)];
+                comps.extend(deblend(c, &value, base, 32, cfg.min_area, 5.0 * bg.noise));
+            } else {
+                comps.push(c.clone());
+            }
+        }
+        let mut spots = Vec::new();
+        for i in 0..comps.len() {
             let Some(spot) = measure(view, &bg, &comps, i, cfg) else {
                 continue;
             };
@@ -315,6 +353,17 @@ impl Detector {
             }
             if spot.amplitude < cfg.min_contrast {
                 continue;
+            }
+            // With the automatic threshold a spot must also stand out from its own
+            // surroundings (the ring around it), not only from its tile: this removes
+            // bright patches of background texture that cross the tile threshold.
+            if let Threshold::Auto { k_sigma } = cfg.threshold {
+                let tx = (spot.bbox[0] / bg.tile).min(bg.cols - 1);
+                let ty = (spot.bbox[1] / bg.tile).min(bg.rows - 1);
+                let sigma = bg.spread[ty * bg.cols + tx].max(bg.noise);
+                if spot.peak - spot.background < k_sigma * sigma {
+                    continue;
+                }
             }
             if cfg.min_axis_ratio > 0.0
                 && spot
@@ -345,7 +394,11 @@ fn segment<T: Pixel>(view: &FrameView<'_, T>, bg: &Background, thr: &[f64]) -> V
                 match (fg, start) {
                     (true, None) => start = Some(x0 + x),
                     (false, Some(s)) => {
-                        out.push(Run { y, x0: s, x1: x0 + x });
+                        out.push(Run {
+                            y,
+                            x0: s,
+                            x1: x0 + x,
+                        });
                         start = None;
                     }
                     _ => {}
@@ -368,7 +421,9 @@ fn otsu<T: Pixel>(view: &FrameView<'_, T>, step: usize) -> f64 {
     }
     let (lo, hi) = vals
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
     if !(hi > lo) {
         return hi;
     }
@@ -457,32 +512,57 @@ fn measure<T: Pixel>(
             saturated |= v >= T::MAX;
         }
     }
-    // Centroid and flux over the window.
-    let (mut sw, mut sx, mut sy) = (0.0, 0.0, 0.0);
-    for yy in 0..wh {
-        for xx in 0..ww {
-            let i = yy * ww + xx;
-            if excluded[i] {
-                continue;
+    // The grown region: the component dilated by GROW px (Chebyshev), so that the
+    // blurred tail below the threshold counts too.
+    const GROW: usize = 2;
+    let mut grown = vec![false; ww * wh];
+    for r in &c.runs {
+        let (gy0, gy1) = (r.y.saturating_sub(GROW).max(y0), (r.y + GROW).min(y1));
+        let (gx0, gx1) = (r.x0.saturating_sub(GROW).max(x0), (r.x1 - 1 + GROW).min(x1));
+        for gy in gy0..=gy1 {
+            for gx in gx0..=gx1 {
+                grown[(gy - y0) * ww + (gx - x0)] = true;
             }
-            let d = values[i] - local_bg;
-            sw += d;
-            sx += d * (x0 + xx) as f64;
-            sy += d * (y0 + yy) as f64;
         }
     }
-    if !(sw > 0.0) {
-        return None;
+    // Centroid and flux over the grown region, background-subtracted, unclipped (so
+    // that noise averages out instead of biasing the centre towards the window).
+    let (mut sw, mut sx, mut sy) = (0.0, 0.0, 0.0);
+    for i in 0..ww * wh {
+        if excluded[i] || !grown[i] {
+            continue;
+        }
+        let d = values[i] - local_bg;
+        sw += d;
+        sx += d * (x0 + i % ww) as f64;
+        sy += d * (y0 + i / ww) as f64;
     }
-    let centroid = Point2::new(sx / sw, sy / sw);
+    let inside = |p: &Point2<f64>| {
+        p.x >= c.x0 as f64 && p.x <= c.x1 as f64 && p.y >= c.y0 as f64 && p.y <= c.y1 as f64
+    };
+    let mut centroid = Point2::new(sx / sw, sy / sw);
+    if !(sw > 0.0) || !inside(&centroid) {
+        // A faint spot on texture: fall back to clipped weights on its own pixels.
+        (sw, sx, sy) = (0.0, 0.0, 0.0);
+        for r in &c.runs {
+            for x in r.x0..r.x1 {
+                let d = (view.get(x, r.y) - local_bg).max(0.0);
+                sw += d;
+                sx += d * x as f64;
+                sy += d * r.y as f64;
+            }
+        }
+        if !(sw > 0.0) {
+            return None;
+        }
+        centroid = Point2::new(sx / sw, sy / sw);
+    }
     // First-order centroid noise: sigma^2 sum (x - cx)^2 / flux^2.
     let (mut vx, mut vy) = (0.0, 0.0);
-    for yy in 0..wh {
-        for xx in 0..ww {
-            if !excluded[yy * ww + xx] {
-                vx += ((x0 + xx) as f64 - centroid.x).powi(2);
-                vy += ((y0 + yy) as f64 - centroid.y).powi(2);
-            }
+    for i in 0..ww * wh {
+        if grown[i] && !excluded[i] {
+            vx += ((x0 + i % ww) as f64 - centroid.x).powi(2);
+            vy += ((y0 + i / ww) as f64 - centroid.y).powi(2);
         }
     }
     let centroid_std = [bg.noise * vx.sqrt() / sw, bg.noise * vy.sqrt() / sw];
@@ -492,7 +572,14 @@ fn measure<T: Pixel>(
     let try_fit = match cfg.centre {
         CentreChoice::Centroid => false,
         CentreChoice::DiscFit => true,
-        CentreChoice::Auto => a0 >= 20.0 * bg.noise && r0 >= 1.5 && !touches_border,
+        // Saturated spots have no measurable amplitude (and real ones bloom): centroid.
+        CentreChoice::Auto => a0 >= 20.0 * bg.noise && r0 >= 1.5 && !touches_border && !saturated,
+    };
+    let plausible = |f: &crate::disc_fit::DiscFit| {
+        f.radius > 0.3 * r0
+            && f.radius < 3.0 * r0 + 2.0
+            && f.edge_width < 2.0 * f.radius.max(1.0)
+            && f.amplitude < 20.0 * a0.max(bg.noise)
     };
     let fit = if try_fit {
         let band = 5.0;
@@ -524,6 +611,7 @@ fn measure<T: Pixel>(
                 edge_width: 1.0,
             },
         )
+        .filter(plausible)
     } else {
         None
     };
@@ -536,7 +624,14 @@ fn measure<T: Pixel>(
             Some(f.radius),
             Some(f.edge_width),
         ),
-        None => (centroid, Some(centroid_std), CentreMethod::Centroid, a0, None, None),
+        None => (
+            centroid,
+            Some(centroid_std),
+            CentreMethod::Centroid,
+            a0,
+            None,
+            None,
+        ),
     };
     let background = fit.as_ref().map_or(local_bg, |f| f.background);
     let (contour, ellipse) = if cfg.contours {
@@ -558,7 +653,11 @@ fn measure<T: Pixel>(
         (Vec::new(), None)
     };
     let radius = fitted_radius
-        .or_else(|| ellipse.as_ref().map(|e| (e.semi_major * e.semi_minor).sqrt()))
+        .or_else(|| {
+            ellipse
+                .as_ref()
+                .map(|e| (e.semi_major * e.semi_minor).sqrt())
+        })
         .unwrap_or_else(|| (c.area as f64 / std::f64::consts::PI).sqrt());
     Some(Spot {
         centre,
@@ -617,14 +716,21 @@ mod tests {
         let discs = [(20.3, 30.7, 4.0), (60.5, 22.25, 6.0), (90.1, 70.9, 3.0)];
         let img = frame(128, 96, &discs, 200.0);
         let view = FrameView::new(&img, 128, 96).unwrap();
-        let spots = Detector::new(DetectorConfig::default()).unwrap().detect_view(&view).unwrap();
+        let spots = Detector::new(DetectorConfig::default())
+            .unwrap()
+            .detect_view(&view)
+            .unwrap();
         assert_eq!(spots.len(), 3);
         for (cx, cy, r) in discs {
             let s = spots
                 .iter()
                 .find(|s| (s.centre.x - cx).abs() < 0.5 && (s.centre.y - cy).abs() < 0.5)
                 .expect("each disc found");
-            assert!((s.centre - Point2::new(cx, cy)).norm() < 0.05, "{:?} vs {cx},{cy}", s.centre);
+            assert!(
+                (s.centre - Point2::new(cx, cy)).norm() < 0.05,
+                "{:?} vs {cx},{cy}",
+                s.centre
+            );
             assert!((s.radius - r).abs() < 0.5, "radius {} vs {r}", s.radius);
             assert!(!s.saturated && !s.touches_border);
         }
@@ -632,9 +738,15 @@ mod tests {
 
     #[test]
     fn dark_polarity_finds_dark_discs() {
-        let img: Vec<u8> = frame(64, 64, &[(30.2, 31.6, 5.0)], 200.0).iter().map(|v| 255 - v).collect();
+        let img: Vec<u8> = frame(64, 64, &[(30.2, 31.6, 5.0)], 200.0)
+            .iter()
+            .map(|v| 255 - v)
+            .collect();
         let view = FrameView::new(&img, 64, 64).unwrap();
-        let bright = Detector::new(DetectorConfig::default()).unwrap().detect_view(&view).unwrap();
+        let bright = Detector::new(DetectorConfig::default())
+            .unwrap()
+            .detect_view(&view)
+            .unwrap();
         assert!(bright.is_empty());
         let dark = Detector::new(DetectorConfig::default().polarity(Polarity::Dark))
             .unwrap()
@@ -653,14 +765,27 @@ mod tests {
             Err(SpotsError::TooSmall { .. })
         ));
         let empty: [u8; 0] = [];
-        assert!(d.detect_view(&FrameView::new(&empty, 0, 0).unwrap()).is_err());
+        assert!(
+            d.detect_view(&FrameView::new(&empty, 0, 0).unwrap())
+                .is_err()
+        );
         let uniform = vec![100u16; 50 * 40];
-        assert!(d.detect_view(&FrameView::new(&uniform, 50, 40).unwrap()).unwrap().is_empty());
+        assert!(
+            d.detect_view(&FrameView::new(&uniform, 50, 40).unwrap())
+                .unwrap()
+                .is_empty()
+        );
         let white = vec![255u8; 50 * 40];
-        assert!(d.detect_view(&FrameView::new(&white, 50, 40).unwrap()).unwrap().is_empty());
+        assert!(
+            d.detect_view(&FrameView::new(&white, 50, 40).unwrap())
+                .unwrap()
+                .is_empty()
+        );
         assert!(FrameView::new(&white, 50, 41).is_err());
         assert!(Detector::new(DetectorConfig::default().min_area(10).max_area(5)).is_err());
-        assert!(Detector::new(DetectorConfig::default().threshold(Threshold::Value(f64::NAN))).is_err());
+        assert!(
+            Detector::new(DetectorConfig::default().threshold(Threshold::Value(f64::NAN))).is_err()
+        );
     }
 
     #[test]
@@ -668,11 +793,20 @@ mod tests {
         let img = frame(96, 96, &[(40.4, 50.6, 5.0), (70.0, 20.0, 3.5)], 200.0);
         let img16: Vec<u16> = img.iter().map(|&v| v as u16 * 257).collect();
         let d = Detector::new(DetectorConfig::default()).unwrap();
-        let a = d.detect_view(&FrameView::new(&img, 96, 96).unwrap()).unwrap();
-        let b = d.detect_view(&FrameView::new(&img16, 96, 96).unwrap()).unwrap();
+        let a = d
+            .detect_view(&FrameView::new(&img, 96, 96).unwrap())
+            .unwrap();
+        let b = d
+            .detect_view(&FrameView::new(&img16, 96, 96).unwrap())
+            .unwrap();
         assert_eq!(a.len(), b.len());
         for (s, t) in a.iter().zip(&b) {
-            assert!((s.centre - t.centre).norm() < 1e-9, "{:?} vs {:?}", s.centre, t.centre);
+            assert!(
+                (s.centre - t.centre).norm() < 1e-9,
+                "{:?} vs {:?}",
+                s.centre,
+                t.centre
+            );
             assert_eq!(s.area, t.area);
         }
     }
@@ -681,9 +815,15 @@ mod tests {
     fn laser_mode_returns_the_dominant_spot() {
         let img = frame(120, 90, &[(70.3, 40.8, 12.0), (20.0, 20.0, 2.0)], 150.0);
         let d = Detector::new(DetectorConfig::default().laser(LaserConfig::default())).unwrap();
-        let s = d.detect_view(&FrameView::new(&img, 120, 90).unwrap()).unwrap();
+        let s = d
+            .detect_view(&FrameView::new(&img, 120, 90).unwrap())
+            .unwrap();
         assert_eq!(s.len(), 1);
-        assert!((s[0].centre - Point2::new(70.3, 40.8)).norm() < 0.1, "{:?}", s[0].centre);
+        assert!(
+            (s[0].centre - Point2::new(70.3, 40.8)).norm() < 0.1,
+            "{:?}",
+            s[0].centre
+        );
         assert_eq!(s[0].method, CentreMethod::Laser);
     }
 }

@@ -182,7 +182,11 @@ mod tests {
 
     #[test]
     fn normal_cdf_is_accurate() {
-        for (z, want) in [(0.0, 0.5), (1.0, 0.841_344_746_068_542_9), (-2.0, 0.022_750_131_948_179_2)] {
+        for (z, want) in [
+            (0.0, 0.5),
+            (1.0, 0.841_344_746_068_542_9),
+            (-2.0, 0.022_750_131_948_179_2),
+        ] {
             let (c, _) = phi_cdf_pdf(z);
             assert!((c - want).abs() < 1e-7, "{z}: {c}");
         }
@@ -193,7 +197,11 @@ mod tests {
     #[test]
     fn fits_its_own_model_exactly() {
         let (c, r, a, b, w) = (Point2::new(20.3, 19.6), 6.2, 150.0, 10.0, 0.9);
-        let mut s = Samples { x: vec![], y: vec![], v: vec![] };
+        let mut s = Samples {
+            x: vec![],
+            y: vec![],
+            v: vec![],
+        };
         for y in 8..32 {
             for x in 8..32 {
                 let rho = ((x as f64 - c.x).powi(2) + (y as f64 - c.y).powi(2)).sqrt();

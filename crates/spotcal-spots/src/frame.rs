@@ -129,13 +129,13 @@ impl Frame {
                 height,
                 data: b.into_raw(),
             },
-            DynamicImage::ImageLumaA8(_) | DynamicImage::ImageRgb8(_) | DynamicImage::ImageRgba8(_) => {
-                Frame::Gray8 {
-                    width,
-                    height,
-                    data: img.to_luma8().into_raw(),
-                }
-            }
+            DynamicImage::ImageLumaA8(_)
+            | DynamicImage::ImageRgb8(_)
+            | DynamicImage::ImageRgba8(_) => Frame::Gray8 {
+                width,
+                height,
+                data: img.to_luma8().into_raw(),
+            },
             DynamicImage::ImageLuma16(b) => Frame::Gray16 {
                 width,
                 height,

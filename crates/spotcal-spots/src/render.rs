@@ -1,4 +1,7 @@
 //! placeholder (helper delivers)
 #![allow(missing_docs, unused)]
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum RenderError { #[error("x")] InvalidParameter { name: &'static str, reason: String } }
+pub enum RenderError {
+    #[error("x")]
+    InvalidParameter { name: &'static str, reason: String },
+}

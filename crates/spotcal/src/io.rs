@@ -68,6 +68,54 @@ fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, IoError> {
     })
 }
 
+/// Read and decode an image file (PNG, TIFF, PGM, BMP, JPEG; 8 or 16 bit; colour is
+/// converted to gray).
+pub fn read_frame(path: &Path) -> Result<spotcal_spots::Frame, IoError> {
+    let bytes = std::fs::read(path).map_err(|source| IoError::Read {
+        path: path.to_owned(),
+        source,
+    })?;
+    spotcal_spots::Frame::decode(&bytes).map_err(|e| IoError::Parse {
+        path: path.to_owned(),
+        message: e.to_string(),
+    })
+}
+
+/// One spot as the `spotcal detect` output object: the contract's `x, y, area, peak,
+/// saturated` plus extras; contour points only when `with_contour`.
+pub fn spot_json(s: &spotcal_spots::Spot, with_contour: bool) -> Value {
+    let method = match s.method {
+        spotcal_spots::CentreMethod::Centroid => "centroid",
+        spotcal_spots::CentreMethod::DiscFit => "disc_fit",
+        spotcal_spots::CentreMethod::Laser => "laser",
+        _ => "other",
+    };
+    let mut v = json!({
+        "x": s.centre.x, "y": s.centre.y, "area": s.area, "peak": s.peak,
+        "saturated": s.saturated, "touches_border": s.touches_border,
+        "method": method, "radius": s.radius, "background": s.background,
+        "amplitude": s.amplitude, "flux": s.flux,
+        "centroid": [s.centroid.x, s.centroid.y], "bbox": s.bbox,
+    });
+    if let Some(obj) = v.as_object_mut() {
+        if let Some(std) = s.centre_std {
+            obj.insert("std".into(), json!(std));
+        }
+        if let Some(e) = &s.ellipse {
+            obj.insert(
+                "ellipse".into(),
+                json!({"centre": [e.centre.x, e.centre.y], "semi_major": e.semi_major,
+                       "semi_minor": e.semi_minor, "angle": e.angle}),
+            );
+        }
+        if with_contour {
+            let pts: Vec<[f64; 2]> = s.contour.iter().map(|p| [p.x, p.y]).collect();
+            obj.insert("contour".into(), json!(pts));
+        }
+    }
+    v
+}
+
 /// Point correspondences of a homography pairs file.
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
@@ -218,7 +266,7 @@ fn pretty(value: &Value, indent: usize, out: &mut String) {
             }
             out.push(']');
         }
-        Value::Array(a) if a.iter().all(is_flat) && a.len() <= 4 => {
+        Value::Array(a) if a.len() <= 4 && a.iter().all(|x| x.is_array() && is_flat(x)) => {
             // A small matrix: one row per line.
             out.push('[');
             for (i, x) in a.iter().enumerate() {

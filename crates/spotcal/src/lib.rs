@@ -11,6 +11,7 @@
 //! | [`laser`] | `spotcal-laser` | laser eye-to-hand-workspace calibration; AX=YB |
 //! | [`kinematics`] | `spotcal-kinematics` | PDTPM kinematics and kinematic calibration |
 //!
+//! [`overlay`] draws results on images for a person to check.
 //! [`io`] holds the file formats of the command-line contract (`cli-contract.md`); the
 //! domain crates never see paths or JSON.
 //!
@@ -21,6 +22,7 @@
 //! `# Conventions` and `docs/conventions.md`.
 
 pub mod io;
+pub mod overlay;
 
 pub use spotcal_geometry as geometry;
 pub use spotcal_kinematics as kinematics;
@@ -36,4 +38,5 @@ pub mod prelude {
         Homography, MlConfig, MlEstimate, MsacConfig, dlt, estimate, harker, msac, refine_ml,
     };
     pub use spotcal_geometry::nalgebra::{Point2, Point3, Vector2, Vector3};
+    pub use spotcal_spots::{Detector, DetectorConfig, Frame, Spot};
 }

@@ -25,7 +25,9 @@ fn smooth<T: Pixel>(view: &FrameView<'_, T>, sigma: f64) -> Vec<f64> {
         return src;
     }
     let r = (3.0 * sigma).ceil() as isize;
-    let mut k: Vec<f64> = (-r..=r).map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp()).collect();
+    let mut k: Vec<f64> = (-r..=r)
+        .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
+        .collect();
     let s: f64 = k.iter().sum();
     k.iter_mut().for_each(|v| *v /= s);
     let clamp = |i: isize, n: usize| i.clamp(0, n as isize - 1) as usize;
@@ -65,7 +67,9 @@ pub(super) fn detect<T: Pixel>(
     let (imax, peak) = sm
         .iter()
         .enumerate()
-        .fold((0, f64::NEG_INFINITY), |(bi, bv), (i, &v)| if v > bv { (i, v) } else { (bi, bv) });
+        .fold((0, f64::NEG_INFINITY), |(bi, bv), (i, &v)| {
+            if v > bv { (i, v) } else { (bi, bv) }
+        });
     let amplitude = peak - background;
     let k = match cfg.threshold {
         super::Threshold::Auto { k_sigma } => k_sigma,
@@ -117,11 +121,17 @@ pub(super) fn detect<T: Pixel>(
         for y in y0..=y1 {
             sub.extend(sm[y * w + x0..=y * w + x1].iter().map(|v| v - background));
         }
-        let best = iso_contours(&sub, ww, wh, 0.5 * amplitude, Point2::new(x0 as f64, y0 as f64))
-            .into_iter()
-            .max_by_key(|k| (k.closed, k.points.len()))
-            .map(|k| k.points)
-            .unwrap_or_default();
+        let best = iso_contours(
+            &sub,
+            ww,
+            wh,
+            0.5 * amplitude,
+            Point2::new(x0 as f64, y0 as f64),
+        )
+        .into_iter()
+        .max_by_key(|k| (k.closed, k.points.len()))
+        .map(|k| k.points)
+        .unwrap_or_default();
         let e = fit_ellipse(&best).ok();
         (best, e)
     } else {

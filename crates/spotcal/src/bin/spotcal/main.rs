@@ -4,6 +4,7 @@
 //! Exit status: 0 success, 2 bad input, 1 a computation that failed; always one line on
 //! stderr for an error, never a panic.
 
+mod detect;
 mod homography;
 
 use std::process::ExitCode;
@@ -20,6 +21,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Detect bright (or dark) spots with sub-pixel centres, contours and ellipses.
+    Detect(detect::Args),
     /// Estimate the image <-> plane homography from point pairs.
     Homography(homography::Args),
 }
@@ -72,6 +75,7 @@ fn main() -> ExitCode {
         }
     };
     let result = match cli.command {
+        Command::Detect(args) => detect::run(&args),
         Command::Homography(args) => homography::run(&args),
     };
     match result {
