@@ -21,8 +21,9 @@ pub struct Background {
     pub rows: usize,
     /// Median level per tile, row-major.
     pub levels: Vec<f64>,
-    /// Robust spread per tile, `1.4826 MAD` of the tile's samples, DN: pixel noise plus
-    /// background texture (floor texture, vignetting within a tile). Thresholds use the
+    /// Robust spread per tile, DN: median minus the 15.87th percentile of the tile's
+    /// samples, i.e. pixel noise plus background texture (floor texture, vignetting
+    /// within a tile), unaffected by the spots above the background. Thresholds use the
     /// larger of this and [`Background::noise`].
     pub spread: Vec<f64>,
     /// Noise standard deviation, DN (floored at the quantisation noise 1/sqrt(12)).
@@ -37,7 +38,7 @@ impl Background {
         let (w, h) = (img.width(), img.height());
         let cols = w.div_ceil(tile).max(1);
         let rows = h.div_ceil(tile).max(1);
-        let mut levels = Vec::with_capacity(cols * rows);
+        let mut levels: Vec<f64> = Vec::with_capacity(cols * rows);
         let mut spread = Vec::with_capacity(cols * rows);
         let mut buf: Vec<f64> = Vec::with_capacity((tile / step + 1) * (tile / step + 1));
         let mut diffs: Vec<f64> = Vec::with_capacity(w * h / (step * step) + 1);
@@ -65,12 +66,26 @@ impl Background {
                     // A tile smaller than the sampling step: sample its corner.
                     buf.push(img.get(x0, y0));
                 }
-                let level = median(&mut buf);
+                // Spots only add to the upper side of a tile's histogram, so the spread
+                // is read from the lower side: median minus the 15.87th percentile
+                // (one sigma for a normal background), valid while spots cover less
+                // than half of the tile (dense circle grids cover 30-45 %).
+                buf.sort_unstable_by(f64::total_cmp);
+                let level = buf[buf.len() / 2];
+                let lower = buf[(buf.len() as f64 * 0.158_7) as usize];
                 levels.push(level);
-                for v in buf.iter_mut() {
-                    *v = (*v - level).abs();
-                }
-                spread.push(1.4826 * median(&mut buf));
+                spread.push(level - lower);
+            }
+        }
+        // A tile that spots dominate (a dense circle grid, a large spot) reads too high;
+        // like SExtractor's BACK_FILTERSIZE = 3, replace each tile by the median of its
+        // 3 x 3 neighbourhood when that is lower: spots only ever raise a tile.
+        let levels_f = median_filter_3x3(&levels, cols, rows);
+        let spread_f = median_filter_3x3(&spread, cols, rows);
+        for i in 0..levels.len() {
+            if levels_f[i] < levels[i] {
+                levels[i] = levels_f[i];
+                spread[i] = spread[i].min(spread_f[i]);
             }
         }
         let noise = if diffs.is_empty() {
@@ -112,6 +127,24 @@ impl Background {
         (1.0 - ay) * ((1.0 - ax) * l(ix, iy) + ax * l(ix1, iy))
             + ay * ((1.0 - ax) * l(ix, iy1) + ax * l(ix1, iy1))
     }
+}
+
+/// 3 x 3 median filter over a `cols` x `rows` grid (edges use the neighbours they have).
+fn median_filter_3x3(v: &[f64], cols: usize, rows: usize) -> Vec<f64> {
+    let mut out = Vec::with_capacity(v.len());
+    let mut nb = Vec::with_capacity(9);
+    for r in 0..rows {
+        for c in 0..cols {
+            nb.clear();
+            for rr in r.saturating_sub(1)..(r + 2).min(rows) {
+                for cc in c.saturating_sub(1)..(c + 2).min(cols) {
+                    nb.push(v[rr * cols + cc]);
+                }
+            }
+            out.push(median(&mut nb));
+        }
+    }
+    out
 }
 
 /// Median by selection (the upper median for even lengths); `values` is reordered.

@@ -157,8 +157,10 @@ mod tests {
 /// Split a component that holds several peaks (multi-threshold deblending, after
 /// SExtractor): raise the threshold in `levels` steps from `base` to the peak; at the
 /// first level where the component falls apart into two or more significant parts
-/// (each with at least `min_area` pixels and a peak at least `min_rise` above that
-/// level), return the parts, each deblended again. Otherwise return the component.
+/// (each with at least `min_area` pixels, a peak at least `min_rise` above that level,
+/// and a flux above that level of at least `MIN_CONTRAST` of the component's flux above
+/// `base`, SExtractor's `DEBLEND_MINCONT`, so that noise bumps on a flat plateau do not
+/// split it), return the parts, each deblended again. Otherwise return the component.
 /// `value(x, y)` reads the frame.
 pub(crate) fn deblend(
     comp: &Component,
@@ -168,10 +170,14 @@ pub(crate) fn deblend(
     min_area: usize,
     min_rise: f64,
 ) -> Vec<Component> {
+    const MIN_CONTRAST: f64 = 0.01;
     let mut peak = f64::NEG_INFINITY;
+    let mut total = 0.0;
     for r in &comp.runs {
         for x in r.x0..r.x1 {
-            peak = peak.max(value(x, r.y));
+            let v = value(x, r.y);
+            peak = peak.max(v);
+            total += v - base;
         }
     }
     if comp.area < 2 * min_area.max(1) || !(peak - base > 2.0 * min_rise) {
@@ -207,13 +213,15 @@ pub(crate) fn deblend(
         let significant: Vec<Component> = parts
             .into_iter()
             .filter(|p| {
-                let top = p
-                    .runs
-                    .iter()
-                    .flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y)))
-                    .map(|(x, y)| value(x, y))
-                    .fold(f64::NEG_INFINITY, f64::max);
-                p.area >= min_area && top - t >= min_rise
+                let (mut top, mut flux) = (f64::NEG_INFINITY, 0.0);
+                for r in &p.runs {
+                    for x in r.x0..r.x1 {
+                        let v = value(x, r.y);
+                        top = top.max(v);
+                        flux += v - t;
+                    }
+                }
+                p.area >= min_area && top - t >= min_rise && flux >= MIN_CONTRAST * total
             })
             .collect();
         if significant.len() >= 2 {

@@ -40,6 +40,12 @@ pub(crate) struct Args {
     /// Laser mode: smooth against speckle and return the one dominant spot.
     #[arg(long)]
     laser: bool,
+    /// Do not split blobs that hold several peaks.
+    #[arg(long)]
+    no_deblend: bool,
+    /// Smallest spot amplitude above its local background, DN.
+    #[arg(long, value_name = "DN")]
+    min_contrast: Option<f64>,
     /// Draw centres and contours on the image and write it as PNG (with several images,
     /// `-N` is added before the extension, N = 1, 2, ...).
     #[arg(long, value_name = "FILE.png")]
@@ -73,6 +79,12 @@ fn config(a: &Args) -> Result<DetectorConfig, Failure> {
     }
     if let Some(m) = a.max_area {
         c = c.max_area(m);
+    }
+    if a.no_deblend {
+        c = c.deblend(false);
+    }
+    if let Some(m) = a.min_contrast {
+        c = c.min_contrast(m);
     }
     if a.laser {
         c = c.laser(LaserConfig::default());
