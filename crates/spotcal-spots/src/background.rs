@@ -54,7 +54,9 @@ impl Background {
                     while x < x1 {
                         let v: f64 = row[x].into();
                         buf.push(v);
-                        if x + 1 < w {
+                        // Every fourth sample (about 3000 differences in a 1024 x 768 frame)
+                        // is plenty for one global noise figure: its MAD is then good to ~2 %.
+                        if x + 1 < w && (x / step + y / step) % 4 == 0 {
                             let n: f64 = row[x + 1].into();
                             diffs.push(n - v);
                         }
@@ -70,9 +72,15 @@ impl Background {
                 // is read from the lower side: median minus the 15.87th percentile
                 // (one sigma for a normal background), valid while spots cover less
                 // than half of the tile (dense circle grids cover 30-45 %).
-                buf.sort_unstable_by(f64::total_cmp);
-                let level = buf[buf.len() / 2];
-                let lower = buf[(buf.len() as f64 * 0.158_7) as usize];
+                let level = median(&mut buf);
+                // After the selection the lower half sits below the median.
+                let mid = buf.len() / 2;
+                let k = (buf.len() as f64 * 0.158_7) as usize;
+                let lower = if k < mid {
+                    *buf[..mid].select_nth_unstable_by(k, f64::total_cmp).1
+                } else {
+                    level
+                };
                 levels.push(level);
                 spread.push(level - lower);
             }

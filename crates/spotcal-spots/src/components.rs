@@ -154,84 +154,150 @@ mod tests {
     }
 }
 
-/// Split a component that holds several peaks (multi-threshold deblending, after
-/// SExtractor): raise the threshold in `levels` steps from `base` to the peak; at the
-/// first level where the component falls apart into two or more significant parts
-/// (each with at least `min_area` pixels, a peak at least `min_rise` above that level,
-/// and a flux above that level of at least `MIN_CONTRAST` of the component's flux above
-/// `base`, SExtractor's `DEBLEND_MINCONT`, so that noise bumps on a flat plateau do not
-/// split it), return the parts, each deblended again. Otherwise return the component.
-/// `value(x, y)` reads the frame.
+/// Split a component that holds several peaks (deblending, after SExtractor's
+/// multi-threshold scheme, but exact in the level: a max-tree built by adding the
+/// component's pixels in descending order with union-find).
+///
+/// Whenever two branches meet at level `t` and both are significant there (at least
+/// `min_area` pixels, a peak at least `min_rise` above `t`, and a flux above `t` of at
+/// least `MIN_CONTRAST` of the component's flux above `base`, SExtractor's
+/// `DEBLEND_MINCONT`, so that noise bumps on a flat plateau do not count), each becomes a
+/// part: its pixels above `t`. A branch that already holds parts keeps them. The result
+/// is the parts if there are two or more, else the component itself. `value(x, y)` reads
+/// the frame. Cost: O(n log n) in the component's area.
 pub(crate) fn deblend(
     comp: &Component,
     value: &impl Fn(usize, usize) -> f64,
     base: f64,
-    levels: usize,
     min_area: usize,
     min_rise: f64,
 ) -> Vec<Component> {
     const MIN_CONTRAST: f64 = 0.01;
-    let mut peak = f64::NEG_INFINITY;
-    let mut total = 0.0;
+    let (bw, bh) = (comp.x1 - comp.x0 + 1, comp.y1 - comp.y0 + 1);
+    let mut px: Vec<(f64, usize)> = Vec::with_capacity(comp.area);
+    let (mut peak, mut total) = (f64::NEG_INFINITY, 0.0);
     for r in &comp.runs {
         for x in r.x0..r.x1 {
             let v = value(x, r.y);
             peak = peak.max(v);
             total += v - base;
+            px.push((v, (r.y - comp.y0) * bw + (x - comp.x0)));
         }
     }
     if comp.area < 2 * min_area.max(1) || !(peak - base > 2.0 * min_rise) {
         return vec![comp.clone()];
     }
-    // Rows of the component, in order (runs were produced in raster order).
-    let height = comp.y1 - comp.y0 + 1;
-    let mut rows: Vec<Vec<Run>> = vec![Vec::new(); height];
-    for r in &comp.runs {
-        rows[r.y - comp.y0].push(*r);
-    }
-    for k in 1..levels {
-        let t = base + (peak - base) * k as f64 / levels as f64;
-        let parts = label(height, |yy, out| {
-            let y = comp.y0 + yy;
-            for r in &rows[yy] {
-                let mut start = None;
-                for x in r.x0..r.x1 {
-                    match (value(x, y) > t, start) {
-                        (true, None) => start = Some(x),
-                        (false, Some(s)) => {
-                            out.push(Run { y, x0: s, x1: x });
-                            start = None;
+    px.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
+    let n = px.len();
+    let mut order = vec![usize::MAX; bw * bh]; // local pixel -> its rank once added
+    let mut parent: Vec<usize> = (0..n).collect();
+    let mut area = vec![1usize; n];
+    let mut top = vec![0.0f64; n];
+    let mut sum = vec![0.0f64; n];
+    // Members of each set as a linked list over ranks (no allocation per pixel); a
+    // set's root is its list's head.
+    let mut next = vec![usize::MAX; n];
+    let mut tail: Vec<usize> = (0..n).collect();
+    let mut parts: Vec<Vec<Vec<usize>>> = vec![Vec::new(); n];
+    let members = |next: &[usize], head: usize| {
+        let mut out = Vec::new();
+        let mut i = head;
+        while i != usize::MAX {
+            out.push(px[i].1);
+            i = next[i];
+        }
+        out
+    };
+    for k in 0..n {
+        let (t, loc) = px[k];
+        order[loc] = k;
+        top[k] = t;
+        sum[k] = t;
+        let (lx, ly) = ((loc % bw) as isize, (loc / bw) as isize);
+        for dy in -1isize..=1 {
+            for dx in -1isize..=1 {
+                let (nx, ny) = (lx + dx, ly + dy);
+                if (dx == 0 && dy == 0)
+                    || nx < 0
+                    || ny < 0
+                    || nx >= bw as isize
+                    || ny >= bh as isize
+                {
+                    continue;
+                }
+                let q = order[ny as usize * bw + nx as usize];
+                if q == usize::MAX {
+                    continue;
+                }
+                let (a, b) = (find(&mut parent, k), find(&mut parent, q));
+                if a == b {
+                    continue;
+                }
+                let counts = |r: usize| {
+                    !parts[r].is_empty()
+                        || (area[r] >= min_area
+                            && top[r] - t >= min_rise
+                            && sum[r] - area[r] as f64 * t >= MIN_CONTRAST * total)
+                };
+                if counts(a) && counts(b) {
+                    for r in [a, b] {
+                        if parts[r].is_empty() {
+                            let m = members(&next, r);
+                            parts[r].push(m);
                         }
-                        _ => {}
                     }
                 }
-                if let Some(s) = start {
-                    out.push(Run { y, x0: s, x1: r.x1 });
-                }
+                // Merge the smaller set into the larger.
+                let (big, small) = if area[a] >= area[b] { (a, b) } else { (b, a) };
+                parent[small] = big;
+                area[big] += area[small];
+                sum[big] += sum[small];
+                top[big] = top[big].max(top[small]);
+                next[tail[big]] = small;
+                tail[big] = tail[small];
+                let p = std::mem::take(&mut parts[small]);
+                parts[big].extend(p);
             }
-        });
-        let significant: Vec<Component> = parts
-            .into_iter()
-            .filter(|p| {
-                let (mut top, mut flux) = (f64::NEG_INFINITY, 0.0);
-                for r in &p.runs {
-                    for x in r.x0..r.x1 {
-                        let v = value(x, r.y);
-                        top = top.max(v);
-                        flux += v - t;
-                    }
-                }
-                p.area >= min_area && top - t >= min_rise && flux >= MIN_CONTRAST * total
-            })
-            .collect();
-        if significant.len() >= 2 {
-            return significant
-                .iter()
-                .flat_map(|p| deblend(p, value, t, levels, min_area, min_rise))
-                .collect();
         }
     }
-    vec![comp.clone()]
+    let root = find(&mut parent, 0);
+    if parts[root].len() < 2 {
+        return vec![comp.clone()];
+    }
+    parts[root]
+        .iter_mut()
+        .map(|locs| {
+            locs.sort_unstable();
+            let mut runs: Vec<Run> = Vec::new();
+            for &loc in locs.iter() {
+                let (x, y) = (comp.x0 + loc % bw, comp.y0 + loc / bw);
+                match runs.last_mut() {
+                    Some(r) if r.y == y && r.x1 == x => r.x1 = x + 1,
+                    _ => runs.push(Run {
+                        y,
+                        x0: x,
+                        x1: x + 1,
+                    }),
+                }
+            }
+            let mut c = Component {
+                area: locs.len(),
+                x0: usize::MAX,
+                y0: usize::MAX,
+                x1: 0,
+                y1: 0,
+                runs: Vec::new(),
+            };
+            for r in &runs {
+                c.x0 = c.x0.min(r.x0);
+                c.x1 = c.x1.max(r.x1 - 1);
+                c.y0 = c.y0.min(r.y);
+                c.y1 = c.y1.max(r.y);
+            }
+            c.runs = runs;
+            c
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -263,7 +329,7 @@ mod deblend_tests {
             }
         });
         assert_eq!(comps.len(), 1);
-        let parts = deblend(&comps[0], &f, 5.0, 16, 3, 3.0);
+        let parts = deblend(&comps[0], &f, 5.0, 3, 3.0);
         assert_eq!(parts.len(), 2);
         let single = |x: usize, y: usize| {
             f(x, y).min(
@@ -287,6 +353,6 @@ mod deblend_tests {
                 out.push(Run { y, x0: s, x1: w });
             }
         });
-        assert_eq!(deblend(&one[0], &single, 5.0, 16, 3, 3.0).len(), 1);
+        assert_eq!(deblend(&one[0], &single, 5.0, 3, 3.0).len(), 1);
     }
 }

@@ -110,8 +110,8 @@ pub struct DetectorConfig {
     pub contours: bool,
     /// Laser mode (one dominant spot). Default off.
     pub laser: Option<LaserConfig>,
-    /// Split components holding several peaks (multi-threshold deblending, 32 levels;
-    /// parts need `min_area` pixels and 5 noise sigmas of rise). Default true.
+    /// Split components holding several peaks (max-tree deblending; parts need
+    /// `min_area` pixels, 5 noise sigmas of rise and 1 % of the flux). Default true.
     pub deblend: bool,
 }
 
@@ -338,7 +338,7 @@ impl Detector {
                 // Start just above the component's own threshold.
                 let base = thresholds[(c.y0 / bg.tile).min(bg.rows - 1) * bg.cols
                     + (c.x0 / bg.tile).min(bg.cols - 1)];
-                comps.extend(deblend(c, &value, base, 32, cfg.min_area, 5.0 * bg.noise));
+                comps.extend(deblend(c, &value, base, cfg.min_area, 5.0 * bg.noise));
             } else {
                 comps.push(c.clone());
             }
@@ -382,15 +382,41 @@ impl Detector {
 /// Threshold the frame against per-tile thresholds and label it.
 fn segment<T: Pixel>(view: &FrameView<'_, T>, bg: &Background, thr: &[f64]) -> Vec<Component> {
     let (w, tile) = (view.width(), bg.tile);
+    // Thresholds in the pixels' own integer domain: `v > t` iff `v > floor(t)`. A
+    // negative threshold makes every pixel foreground (`None`).
+    let thr_px: Vec<Option<T>> = thr.iter().map(|&t| T::floor_of(t)).collect();
+    // The lowest threshold of each row of tiles (None if any is negative).
+    let row_min: Vec<Option<T>> = (0..bg.rows)
+        .map(|ty| {
+            let row = &thr_px[ty * bg.cols..(ty + 1) * bg.cols];
+            row.iter().try_fold(None, |m: Option<T>, t| {
+                t.map(|t| Some(m.map_or(t, |m| m.min(t))))
+            })?
+        })
+        .collect();
     label(view.height(), |y, out| {
         let row = view.row(y);
         let ty = (y / tile).min(bg.rows - 1);
+        // Fast path: most rows hold no spot at all; one vectorised max tells.
+        if let Some(t) = row_min[ty]
+            && seg_max(row).is_none_or(|m| m <= t)
+        {
+            return;
+        }
         let mut start: Option<usize> = None;
         for tx in 0..bg.cols {
-            let t = thr[ty * bg.cols + tx];
             let (x0, x1) = (tx * tile, ((tx + 1) * tile).min(w));
-            for (x, &v) in row[x0..x1].iter().enumerate() {
-                let fg = Into::<f64>::into(v) > t;
+            let seg = &row[x0..x1];
+            let t = thr_px[ty * bg.cols + tx];
+            // Within a row that holds a spot, skip the tiles that do not.
+            if let Some(t) = t
+                && start.is_none()
+                && seg_max(seg).is_none_or(|m| m <= t)
+            {
+                continue;
+            }
+            for (x, &v) in seg.iter().enumerate() {
+                let fg = t.is_none_or(|t| v > t);
                 match (fg, start) {
                     (true, None) => start = Some(x0 + x),
                     (false, Some(s)) => {
@@ -409,6 +435,24 @@ fn segment<T: Pixel>(view: &FrameView<'_, T>, bg: &Background, thr: &[f64]) -> V
             out.push(Run { y, x0: s, x1: w });
         }
     })
+}
+
+/// Largest value of a slice, in 16 independent lanes so that it vectorises.
+#[inline]
+fn seg_max<T: Pixel>(seg: &[T]) -> Option<T> {
+    let first = *seg.first()?;
+    let mut lanes = [first; 16];
+    let mut chunks = seg.chunks_exact(16);
+    for c in &mut chunks {
+        for k in 0..16 {
+            lanes[k] = lanes[k].max(c[k]);
+        }
+    }
+    let mut m = first;
+    for &v in lanes.iter().chain(chunks.remainder()) {
+        m = m.max(v);
+    }
+    Some(m)
 }
 
 /// Otsu's threshold over the sub-sampled pixels (256 bins between their min and max).
@@ -582,7 +626,9 @@ fn measure<T: Pixel>(
             && f.amplitude < 20.0 * a0.max(bg.noise)
     };
     let fit = if try_fit {
-        let band = 5.0;
+        // The edge band: +-2.5 px holds the blurred edge (3 sigma for the usual
+        // 0.8-1 px edge width) and the plateau and background pixels that fix A and b.
+        let band = 2.5;
         let mut s = Samples {
             x: Vec::new(),
             y: Vec::new(),

@@ -51,25 +51,21 @@ pub(crate) struct DiscFit {
     pub centre_cov: Matrix2<f64>,
 }
 
-/// Standard normal CDF and density. The CDF uses the Chebyshev fit of `erfc` from
-/// Numerical Recipes (`erfcc`, relative error < 1.2e-7: far below the read noise).
+/// Standard normal CDF and density with one `exp`: Abramowitz & Stegun 7.1.26 for
+/// `erfc` (absolute error < 1.5e-7, i.e. < 3e-5 DN on a 208 DN spot: far below the read
+/// noise), whose `exp(-x^2)` is also the density's.
 #[inline]
 fn phi_cdf_pdf(z: f64) -> (f64, f64) {
-    let x = -z * std::f64::consts::FRAC_1_SQRT_2; // Phi(z) = erfc(x) / 2
-    let ax = x.abs();
-    let t = 1.0 / (1.0 + 0.5 * ax);
-    let poly = -1.265_512_23
-        + t * (1.000_023_68
-            + t * (0.374_091_96
-                + t * (0.096_784_18
-                    + t * (-0.186_288_06
-                        + t * (0.278_868_07
-                            + t * (-1.135_203_98
-                                + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
-    let e = (-ax * ax).exp(); // = exp(-z^2 / 2)
-    let erfc_ax = t * e * poly.exp();
-    let erfc_x = if x >= 0.0 { erfc_ax } else { 2.0 - erfc_ax };
-    (0.5 * erfc_x, e * 0.398_942_280_401_432_7)
+    let x = z.abs() * std::f64::consts::FRAC_1_SQRT_2;
+    let t = 1.0 / (1.0 + 0.327_591_1 * x);
+    let poly = t
+        * (0.254_829_592
+            + t * (-0.284_496_736
+                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let e = (-x * x).exp(); // = exp(-z^2 / 2)
+    let tail = 0.5 * poly * e; // Phi(-|z|)
+    let cdf = if z >= 0.0 { 1.0 - tail } else { tail };
+    (cdf, e * 0.398_942_280_401_432_7)
 }
 
 struct Normal6 {
@@ -95,9 +91,19 @@ fn accumulate(s: &Samples, th: &Vector6) -> Option<Normal6> {
         let res = b + a * cdf - s.v[i];
         ss += res * res;
         let g = a * pdf * iw;
-        let j = Vector6::from([g * dx / rho, g * dy / rho, g, cdf, 1.0, -g * z]);
-        jtj.ger(1.0, &j, &j, 1.0);
-        jtr += j * res;
+        let j = [g * dx / rho, g * dy / rho, g, cdf, 1.0, -g * z];
+        // Upper triangle only; mirrored below.
+        for r in 0..6 {
+            for c in r..6 {
+                jtj[(r, c)] += j[r] * j[c];
+            }
+            jtr[r] += j[r] * res;
+        }
+    }
+    for r in 0..6 {
+        for c in 0..r {
+            jtj[(r, c)] = jtj[(c, r)];
+        }
     }
     ss.is_finite().then_some(Normal6 { jtj, jtr, ss })
 }
@@ -136,7 +142,10 @@ pub(crate) fn fit_disc(s: &Samples, start: DiscStart) -> Option<DiscFit> {
         match accumulate(s, &cand) {
             Some(new) if new.ss < sys.ss => {
                 let gain = sys.ss - new.ss;
-                let small = delta[0].abs().max(delta[1].abs()) < 1e-7 || gain <= 1e-12 * sys.ss;
+                // 1e-5 px is a few thousandths of the centre's standard deviation even
+                // for the brightest spots (>= 0.002 px at 8 bits): stopping there costs
+                // nothing measurable and saves the last, quadratically tiny steps.
+                let small = delta[0].abs().max(delta[1].abs()) < 1e-5 || gain <= 1e-10 * sys.ss;
                 th = cand;
                 sys = new;
                 mu = (mu / 3.0).max(1e-12);
@@ -188,7 +197,7 @@ mod tests {
             (-2.0, 0.022_750_131_948_179_2),
         ] {
             let (c, _) = phi_cdf_pdf(z);
-            assert!((c - want).abs() < 1e-7, "{z}: {c}");
+            assert!((c - want).abs() < 1.5e-7, "{z}: {c}");
         }
         let (_, p) = phi_cdf_pdf(1.0);
         assert!((p - 0.241_970_724_519_143_4).abs() < 1e-15);

@@ -9,11 +9,14 @@ use image::DynamicImage;
 use crate::{Result, SpotsError};
 
 /// Pixel types the detector works on directly.
-pub trait Pixel: Copy + Into<f64> + Send + Sync + 'static {
+pub trait Pixel: Copy + Ord + Into<f64> + Send + Sync + 'static {
     /// Largest representable value (saturation level).
     const MAX: f64;
     /// `MAX - self`: turns dark discs on a bright ground into bright spots.
     fn invert(self) -> Self;
+    /// The largest pixel value `<= v` (saturating at 0 and MAX); `None` when `v < 0`.
+    /// For integer pixels `p > v` exactly when `p > floor_of(v)`.
+    fn floor_of(v: f64) -> Option<Self>;
 }
 
 impl Pixel for u8 {
@@ -21,12 +24,19 @@ impl Pixel for u8 {
     fn invert(self) -> Self {
         u8::MAX - self
     }
+    fn floor_of(v: f64) -> Option<Self> {
+        // `as` saturates: values above 255 give 255, NaN gives 0 (and is excluded here).
+        (v >= 0.0).then(|| v.floor() as u8)
+    }
 }
 
 impl Pixel for u16 {
     const MAX: f64 = 65535.0;
     fn invert(self) -> Self {
         u16::MAX - self
+    }
+    fn floor_of(v: f64) -> Option<Self> {
+        (v >= 0.0).then(|| v.floor() as u16)
     }
 }
 

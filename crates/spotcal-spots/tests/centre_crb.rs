@@ -37,17 +37,41 @@ fn scene(size: u32, c: Point2<f64>, r: f64, a: f64, bg: f64) -> SpotScene {
 
 /// CRB variances of (cx, cy) for one image.
 fn crb(size: u32, c: Point2<f64>, r: f64) -> [f64; 2] {
-    let base = |c: Point2<f64>, r: f64, a: f64, bg: f64| render_ideal(&scene(size, c, r, a, bg)).unwrap();
+    let base =
+        |c: Point2<f64>, r: f64, a: f64, bg: f64| render_ideal(&scene(size, c, r, a, bg)).unwrap();
     let h = 1e-4;
     let diff = |p: Vec<f64>, m: Vec<f64>, step: f64| -> Vec<f64> {
-        p.iter().zip(&m).map(|(a, b)| (a - b) / (2.0 * step)).collect()
+        p.iter()
+            .zip(&m)
+            .map(|(a, b)| (a - b) / (2.0 * step))
+            .collect()
     };
     let cols = [
-        diff(base(c + nalgebra::Vector2::new(h, 0.0), r, AMPLITUDE, BACKGROUND), base(c - nalgebra::Vector2::new(h, 0.0), r, AMPLITUDE, BACKGROUND), h),
-        diff(base(c + nalgebra::Vector2::new(0.0, h), r, AMPLITUDE, BACKGROUND), base(c - nalgebra::Vector2::new(0.0, h), r, AMPLITUDE, BACKGROUND), h),
-        diff(base(c, r + h, AMPLITUDE, BACKGROUND), base(c, r - h, AMPLITUDE, BACKGROUND), h),
-        diff(base(c, r, AMPLITUDE + 1.0, BACKGROUND), base(c, r, AMPLITUDE - 1.0, BACKGROUND), 1.0),
-        diff(base(c, r, AMPLITUDE, BACKGROUND + 1.0), base(c, r, AMPLITUDE, BACKGROUND - 1.0), 1.0),
+        diff(
+            base(c + nalgebra::Vector2::new(h, 0.0), r, AMPLITUDE, BACKGROUND),
+            base(c - nalgebra::Vector2::new(h, 0.0), r, AMPLITUDE, BACKGROUND),
+            h,
+        ),
+        diff(
+            base(c + nalgebra::Vector2::new(0.0, h), r, AMPLITUDE, BACKGROUND),
+            base(c - nalgebra::Vector2::new(0.0, h), r, AMPLITUDE, BACKGROUND),
+            h,
+        ),
+        diff(
+            base(c, r + h, AMPLITUDE, BACKGROUND),
+            base(c, r - h, AMPLITUDE, BACKGROUND),
+            h,
+        ),
+        diff(
+            base(c, r, AMPLITUDE + 1.0, BACKGROUND),
+            base(c, r, AMPLITUDE - 1.0, BACKGROUND),
+            1.0,
+        ),
+        diff(
+            base(c, r, AMPLITUDE, BACKGROUND + 1.0),
+            base(c, r, AMPLITUDE, BACKGROUND - 1.0),
+            1.0,
+        ),
     ];
     let n = cols[0].len();
     let j = DMatrix::from_fn(n, 5, |i, k| cols[k][i]);
@@ -63,20 +87,33 @@ fn centres_reach_the_bound_without_bias_in_8_and_16_bit() {
     for radius in [3.0, 5.0, 7.0, 10.0] {
         let size = (2.0 * radius + 24.0) as u32;
         let mid = size as f64 / 2.0;
-        let (mut se, mut sb, mut crb_var, mut sc) = ([0.0f64; 2], [0.0f64; 2], [0.0f64; 2], [0.0f64; 2]);
+        let (mut se, mut sb, mut crb_var, mut sc) =
+            ([0.0f64; 2], [0.0f64; 2], [0.0f64; 2], [0.0f64; 2]);
         for _ in 0..TRIALS {
-            let c = Point2::new(mid + rng.random_range(-0.5..0.5), mid + rng.random_range(-0.5..0.5));
+            let c = Point2::new(
+                mid + rng.random_range(-0.5..0.5),
+                mid + rng.random_range(-0.5..0.5),
+            );
             let img = render(&scene(size, c, radius, AMPLITUDE, BACKGROUND), &mut rng).unwrap();
             let img8: Vec<u8> = img.iter().map(|&v| v as u8).collect();
             let img16: Vec<u16> = img.iter().map(|&v| v as u16 * 257).collect();
             let n = size as usize;
-            let s8 = detector.detect_view(&FrameView::new(&img8, n, n).unwrap()).unwrap();
-            let s16 = detector.detect_view(&FrameView::new(&img16, n, n).unwrap()).unwrap();
+            let s8 = detector
+                .detect_view(&FrameView::new(&img8, n, n).unwrap())
+                .unwrap();
+            let s16 = detector
+                .detect_view(&FrameView::new(&img16, n, n).unwrap())
+                .unwrap();
             assert_eq!(s8.len(), 1, "r = {radius}: {} spots", s8.len());
             assert_eq!(s16.len(), 1);
             let e = s8[0].centre - c;
             assert!(e.norm() < 0.5, "r = {radius}: missed by {e:?}");
-            assert!((s8[0].centre - s16[0].centre).norm() < 1e-6, "8 vs 16 bit: {:?} vs {:?}", s8[0].centre, s16[0].centre);
+            assert!(
+                (s8[0].centre - s16[0].centre).norm() < 1e-6,
+                "8 vs 16 bit: {:?} vs {:?}",
+                s8[0].centre,
+                s16[0].centre
+            );
             let b = crb(size, c, radius);
             let ec = s8[0].centroid - c;
             for k in 0..2 {
@@ -92,8 +129,14 @@ fn centres_reach_the_bound_without_bias_in_8_and_16_bit() {
             let bound = (crb_var[k] / t).sqrt();
             let bias = sb[k] / t;
             let centroid = (sc[k] / t).sqrt() / bound;
-            eprintln!("r = {radius:>4}: {axis} RMS {rms:.5} px, CRB {bound:.5} px, ratio {:.3}, bias {bias:+.5} px (centroid alone: {centroid:.2} x CRB)", rms / bound);
-            assert!(rms <= 1.5 * bound, "r = {radius} {axis}: RMS {rms} > 1.5 x CRB {bound}");
+            eprintln!(
+                "r = {radius:>4}: {axis} RMS {rms:.5} px, CRB {bound:.5} px, ratio {:.3}, bias {bias:+.5} px (centroid alone: {centroid:.2} x CRB)",
+                rms / bound
+            );
+            assert!(
+                rms <= 1.5 * bound,
+                "r = {radius} {axis}: RMS {rms} > 1.5 x CRB {bound}"
+            );
             assert!(bias.abs() < 0.002, "r = {radius} {axis}: bias {bias}");
         }
     }
