@@ -87,8 +87,13 @@ fn centres_reach_the_bound_without_bias_in_8_and_16_bit() {
     for radius in [3.0, 5.0, 7.0, 10.0] {
         let size = (2.0 * radius + 24.0) as u32;
         let mid = size as f64 / 2.0;
-        let (mut se, mut sb, mut crb_var, mut sc) =
-            ([0.0f64; 2], [0.0f64; 2], [0.0f64; 2], [0.0f64; 2]);
+        let (mut se, mut sb, mut crb_var, mut sc, mut rep) = (
+            [0.0f64; 2],
+            [0.0f64; 2],
+            [0.0f64; 2],
+            [0.0f64; 2],
+            [0.0f64; 2],
+        );
         for _ in 0..TRIALS {
             let c = Point2::new(
                 mid + rng.random_range(-0.5..0.5),
@@ -116,7 +121,11 @@ fn centres_reach_the_bound_without_bias_in_8_and_16_bit() {
             );
             let b = crb(size, c, radius);
             let ec = s8[0].centroid - c;
+            let std = s8[0]
+                .centre_std
+                .expect("the disc fit reports its uncertainty");
             for k in 0..2 {
+                rep[k] += std[k] * std[k];
                 sc[k] += ec[k] * ec[k];
                 se[k] += e[k] * e[k];
                 sb[k] += e[k];
@@ -138,6 +147,14 @@ fn centres_reach_the_bound_without_bias_in_8_and_16_bit() {
                 "r = {radius} {axis}: RMS {rms} > 1.5 x CRB {bound}"
             );
             assert!(bias.abs() < 0.002, "r = {radius} {axis}: bias {bias}");
+            // The reported standard deviations are honest: they match the spread, erring
+            // high by 5-20 % (the residual variance includes the disc model's mismatch).
+            let reported = (rep[k] / t).sqrt() / rms;
+            eprintln!("          reported std / Monte Carlo RMS = {reported:.3}");
+            assert!(
+                (0.8..1.35).contains(&reported),
+                "r = {radius} {axis}: reported {reported}"
+            );
         }
     }
 }

@@ -1,0 +1,114 @@
+//! Property tests: the detector never panics on any image, decoding never panics on
+//! any bytes, and a rendered disc is found once, where it is.
+
+// Tests may panic on a broken invariant: that is a failure report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use nalgebra::Point2;
+use proptest::prelude::*;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use spotcal_spots::render::{Disc, SpotScene, render};
+use spotcal_spots::{
+    Detector, DetectorConfig, Frame, FrameView, LaserConfig, Polarity, SpotsError,
+};
+
+fn check<T: spotcal_spots::Pixel>(data: &[T], w: usize, h: usize) -> Result<(), TestCaseError> {
+    let view = FrameView::new(data, w, h).unwrap();
+    for cfg in [
+        DetectorConfig::default(),
+        DetectorConfig::default()
+            .polarity(Polarity::Dark)
+            .min_area(1),
+        DetectorConfig::default().laser(LaserConfig::default()),
+        DetectorConfig::default().threshold(spotcal_spots::Threshold::Otsu),
+    ] {
+        match Detector::new(cfg).unwrap().detect_view(&view) {
+            Ok(spots) => {
+                for s in spots {
+                    prop_assert!(s.centre.x.is_finite() && s.centre.y.is_finite());
+                    prop_assert!(
+                        s.centre.x >= -0.5 && s.centre.x <= w as f64 - 0.5,
+                        "{:?}",
+                        s.centre
+                    );
+                    prop_assert!(
+                        s.centre.y >= -0.5 && s.centre.y <= h as f64 - 0.5,
+                        "{:?}",
+                        s.centre
+                    );
+                }
+            }
+            Err(SpotsError::TooSmall { .. }) => prop_assert!(w < 3 || h < 3),
+            Err(e) => prop_assert!(false, "unexpected error {e}"),
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    #[test]
+    fn any_small_8_bit_image(w in 0usize..24, h in 0usize..24, seed in any::<u64>(), sparse in any::<bool>()) {
+        // Pixels from a seed: either uniform noise or a dark frame with a few bright pixels.
+        let mut s = seed | 1;
+        let data: Vec<u8> = (0..w * h).map(|_| {
+            s ^= s << 13; s ^= s >> 7; s ^= s << 17;
+            if sparse { if s % 17 == 0 { 255 } else { (s % 8) as u8 } } else { s as u8 }
+        }).collect();
+        check(&data, w, h)?;
+    }
+
+    #[test]
+    fn any_small_16_bit_image(w in 3usize..20, h in 3usize..20, data in prop::collection::vec(any::<u16>(), 400)) {
+        check(&data[..w * h], w, h)?;
+    }
+
+    #[test]
+    fn arbitrary_bytes_never_panic_the_decoder(bytes in prop::collection::vec(any::<u8>(), 0..300)) {
+        let _ = Frame::decode(&bytes);
+    }
+
+    #[test]
+    fn a_rendered_disc_is_found_once_where_it_is(
+        cx in 20.0..44.0f64, cy in 20.0..44.0f64, r in 2.0..9.0f64, amp in 60.0..230.0f64, seed in any::<u64>(),
+    ) {
+        let scene = SpotScene::new(64, 64).disc(Disc { centre: Point2::new(cx, cy), radius: r, amplitude: amp });
+        let img: Vec<u8> = render(&scene, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap().iter().map(|&v| v as u8).collect();
+        let spots = Detector::new(DetectorConfig::default()).unwrap().detect_view(&FrameView::new(&img, 64, 64).unwrap()).unwrap();
+        prop_assert_eq!(spots.len(), 1);
+        prop_assert!((spots[0].centre - Point2::new(cx, cy)).norm() < 0.05, "{:?} vs ({cx}, {cy})", spots[0].centre);
+        prop_assert!((spots[0].radius - r).abs() < 0.3, "radius {} vs {r}", spots[0].radius);
+        if let Some(e) = &spots[0].ellipse {
+            prop_assert!((e.centre - Point2::new(cx, cy)).norm() < 0.1);
+            prop_assert!(e.axis_ratio() > 0.9);
+        }
+    }
+}
+
+#[test]
+fn truncated_and_non_image_files_are_errors() {
+    let scene = SpotScene::new(32, 32).disc(Disc {
+        centre: Point2::new(16.0, 16.0),
+        radius: 4.0,
+        amplitude: 200.0,
+    });
+    let px = render(&scene, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+    let img = spotcal_spots::render::to_gray8(&px, 32, 32).unwrap();
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    assert!(Frame::decode(&png).is_ok());
+    for cut in [0, 8, 30, png.len() / 2, png.len() - 5] {
+        assert!(
+            matches!(Frame::decode(&png[..cut]), Err(SpotsError::Decode { .. })),
+            "cut at {cut}"
+        );
+    }
+    assert!(
+        Frame::decode(b"P5\n2 2\n255\n\x01").is_err(),
+        "truncated PGM"
+    );
+    assert!(Frame::decode(b"hello, world").is_err());
+}
