@@ -59,3 +59,22 @@ pub fn draw_spots(frame: &Frame, spots: &[Spot]) -> RgbImage {
     }
     img
 }
+
+/// Crop an overlay to the spots' bounding boxes plus `margin` px (the whole image when
+/// there are no spots): for looking at a few small spots in a large frame.
+pub fn crop_to_spots(img: &RgbImage, spots: &[Spot], margin: u32) -> RgbImage {
+    if spots.is_empty() {
+        return img.clone();
+    }
+    let (mut x0, mut y0, mut x1, mut y1) = (u32::MAX, u32::MAX, 0u32, 0u32);
+    for s in spots {
+        x0 = x0.min(s.bbox[0] as u32);
+        y0 = y0.min(s.bbox[1] as u32);
+        x1 = x1.max(s.bbox[2] as u32);
+        y1 = y1.max(s.bbox[3] as u32);
+    }
+    let (x0, y0) = (x0.saturating_sub(margin), y0.saturating_sub(margin));
+    let x1 = (x1 + margin).min(img.width().saturating_sub(1));
+    let y1 = (y1 + margin).min(img.height().saturating_sub(1));
+    image::imageops::crop_imm(img, x0, y0, x1 - x0 + 1, y1 - y0 + 1).to_image()
+}

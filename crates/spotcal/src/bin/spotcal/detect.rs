@@ -50,6 +50,9 @@ pub(crate) struct Args {
     /// `-N` is added before the extension, N = 1, 2, ...).
     #[arg(long, value_name = "FILE.png")]
     overlay: Option<PathBuf>,
+    /// Crop the overlay to the spots plus this many pixels.
+    #[arg(long, value_name = "PX")]
+    overlay_crop: Option<u32>,
     /// Include the sub-pixel contour points of each spot in the output.
     #[arg(long)]
     contours: bool,
@@ -117,7 +120,11 @@ pub(crate) fn run(a: &Args) -> Result<(), Failure> {
             .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
         if let Some(base) = &a.overlay {
             let target = overlay_path(base, i, a.images.len());
-            spotcal::overlay::draw_spots(&frame, &spots)
+            let mut picture = spotcal::overlay::draw_spots(&frame, &spots);
+            if let Some(m) = a.overlay_crop {
+                picture = spotcal::overlay::crop_to_spots(&picture, &spots, m);
+            }
+            picture
                 .save(&target)
                 .map_err(|e| {
                     Failure::Input(format!("{}: cannot write overlay: {e}", target.display()))
