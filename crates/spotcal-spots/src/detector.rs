@@ -626,9 +626,9 @@ fn measure<T: Pixel>(
             && f.amplitude < 20.0 * a0.max(bg.noise)
     };
     let fit = if try_fit {
-        // The edge band: +-2.5 px holds the blurred edge (3 sigma for the usual
+        // The edge band: +-2 px holds the blurred edge (2.4 sigma for the usual
         // 0.8-1 px edge width) and the plateau and background pixels that fix A and b.
-        let band = 2.5;
+        let band = 2.0;
         let mut s = Samples {
             x: Vec::new(),
             y: Vec::new(),
