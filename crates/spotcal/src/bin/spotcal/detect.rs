@@ -124,11 +124,9 @@ pub(crate) fn run(a: &Args) -> Result<(), Failure> {
             if let Some(m) = a.overlay_crop {
                 picture = spotcal::overlay::crop_to_spots(&picture, &spots, m);
             }
-            picture
-                .save(&target)
-                .map_err(|e| {
-                    Failure::Input(format!("{}: cannot write overlay: {e}", target.display()))
-                })?;
+            picture.save(&target).map_err(|e| {
+                Failure::Input(format!("{}: cannot write overlay: {e}", target.display()))
+            })?;
         }
         let list: Vec<_> = spots.iter().map(|s| io::spot_json(s, a.contours)).collect();
         images.push(json!({
