@@ -7,6 +7,9 @@
 //! `detect/imageproc_ccl` (`imageproc::region_labelling::connected_components`, 8-connected,
 //! on the pre-thresholded frame: labelling alone, no measurement).
 
+// Benchmarks may panic on a broken invariant: that is a failure report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};

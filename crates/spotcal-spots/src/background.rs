@@ -56,7 +56,7 @@ impl Background {
                         buf.push(v);
                         // Every fourth sample (about 3000 differences in a 1024 x 768 frame)
                         // is plenty for one global noise figure: its MAD is then good to ~2 %.
-                        if x + 1 < w && (x / step + y / step) % 4 == 0 {
+                        if x + 1 < w && (x / step + y / step).is_multiple_of(4) {
                             let n: f64 = row[x + 1].into();
                             diffs.push(n - v);
                         }

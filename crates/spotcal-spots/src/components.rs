@@ -84,11 +84,10 @@ pub(crate) fn label(
     // Group runs by root, roots in order of first appearance (raster order).
     let mut slot = vec![usize::MAX; runs.len()];
     let mut comps: Vec<Component> = Vec::new();
-    for i in 0..runs.len() {
+    for (i, &r) in runs.iter().enumerate() {
         let root = find(&mut parent, i);
         if slot[root] == usize::MAX {
             slot[root] = comps.len();
-            let r = runs[i];
             comps.push(Component {
                 runs: Vec::new(),
                 area: 0,
@@ -99,7 +98,6 @@ pub(crate) fn label(
             });
         }
         let c = &mut comps[slot[root]];
-        let r = runs[i];
         c.area += r.x1 - r.x0;
         c.x0 = c.x0.min(r.x0);
         c.x1 = c.x1.max(r.x1 - 1);

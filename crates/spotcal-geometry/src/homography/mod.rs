@@ -265,10 +265,8 @@ fn check_no_three_collinear(what: &'static str, p: &[Point2<f64>]) -> Result<()>
     // Only called with n = 4: the four triples are "all but one".
     for skip in 0..p.len().min(4) {
         let mut t = [0usize; 3];
-        let mut k = 0;
-        for i in (0..4).filter(|&i| i != skip) {
+        for (k, i) in (0..4).filter(|&i| i != skip).enumerate() {
             t[k] = i;
-            k += 1;
         }
         let (a, b, c) = (p[t[0]], p[t[1]], p[t[2]]);
         let cross = (b - a).perp(&(c - a));
