@@ -40,8 +40,10 @@ impl Background {
         let rows = h.div_ceil(tile).max(1);
         let mut levels: Vec<f64> = Vec::with_capacity(cols * rows);
         let mut spread = Vec::with_capacity(cols * rows);
-        let mut buf: Vec<f64> = Vec::with_capacity((tile / step + 1) * (tile / step + 1));
-        let mut diffs: Vec<f64> = Vec::with_capacity(w * h / (step * step) + 1);
+        // Samples stay in the pixel type: selecting integers is cheaper than f64.
+        let mut buf: Vec<T> = Vec::with_capacity((tile / step + 1) * (tile / step + 1));
+        // Differences of integer pixels are integers: select on i64, not f64.
+        let mut diffs: Vec<i64> = Vec::with_capacity(w * h / (step * step) + 1);
         for ty in 0..rows {
             for tx in 0..cols {
                 buf.clear();
@@ -52,13 +54,12 @@ impl Background {
                     let row = img.row(y);
                     let mut x = x0 + step / 2;
                     while x < x1 {
-                        let v: f64 = row[x].into();
-                        buf.push(v);
+                        buf.push(row[x]);
                         // Every fourth sample (about 3000 differences in a 1024 x 768 frame)
                         // is plenty for one global noise figure: its MAD is then good to ~2 %.
                         if x + 1 < w && (x / step + y / step).is_multiple_of(4) {
-                            let n: f64 = row[x + 1].into();
-                            diffs.push(n - v);
+                            let (v, n): (f64, f64) = (row[x].into(), row[x + 1].into());
+                            diffs.push((n - v) as i64);
                         }
                         x += step;
                     }
@@ -66,21 +67,17 @@ impl Background {
                 }
                 if buf.is_empty() {
                     // A tile smaller than the sampling step: sample its corner.
-                    buf.push(img.get(x0, y0));
+                    buf.push(img.row(y0)[x0]);
                 }
                 // Spots only add to the upper side of a tile's histogram, so the spread
                 // is read from the lower side: median minus the 15.87th percentile
                 // (one sigma for a normal background), valid while spots cover less
                 // than half of the tile (dense circle grids cover 30-45 %).
-                let level = median(&mut buf);
-                // After the selection the lower half sits below the median.
                 let mid = buf.len() / 2;
                 let k = (buf.len() as f64 * 0.158_7) as usize;
-                let lower = if k < mid {
-                    *buf[..mid].select_nth_unstable_by(k, f64::total_cmp).1
-                } else {
-                    level
-                };
+                let (lower, level) = T::order_statistics(&mut buf, k.min(mid), mid);
+                let (lower, level): (f64, f64) = (lower.into(), level.into());
+
                 levels.push(level);
                 spread.push(level - lower);
             }
@@ -99,11 +96,12 @@ impl Background {
         let noise = if diffs.is_empty() {
             0.0
         } else {
-            let m = median(&mut diffs);
+            let mid = diffs.len() / 2;
+            let m = *diffs.select_nth_unstable(mid).1;
             for d in diffs.iter_mut() {
                 *d = (*d - m).abs();
             }
-            1.4826 * median(&mut diffs) / std::f64::consts::SQRT_2
+            1.4826 * *diffs.select_nth_unstable(mid).1 as f64 / std::f64::consts::SQRT_2
         };
         Self {
             tile,

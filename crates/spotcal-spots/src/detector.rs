@@ -448,8 +448,14 @@ fn seg_max<T: Pixel>(seg: &[T]) -> Option<T> {
             lanes[k] = lanes[k].max(c[k]);
         }
     }
-    let mut m = first;
-    for &v in lanes.iter().chain(chunks.remainder()) {
+    // Fold the lanes pairwise (a fixed tree the compiler keeps in registers), then the tail.
+    for half in [8, 4, 2, 1] {
+        for k in 0..half {
+            lanes[k] = lanes[k].max(lanes[k + half]);
+        }
+    }
+    let mut m = lanes[0];
+    for &v in chunks.remainder() {
         m = m.max(v);
     }
     Some(m)

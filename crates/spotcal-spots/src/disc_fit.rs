@@ -139,6 +139,14 @@ pub(crate) fn fit_disc(s: &Samples, start: DiscStart) -> Option<DiscFit> {
         };
         let delta = chol.solve(&(-sys.jtr));
         let cand = th + delta;
+        // In the Gauss-Newton regime (small damping) a centre step below 1e-4 px leaves
+        // a next step of order 1e-8 px: take it without another evaluation. The
+        // covariance then comes from J at the previous point, which differs by O(1e-4).
+        if mu < 1e-2 && delta[0].abs().max(delta[1].abs()) < 1e-4 {
+            th = cand;
+            converged = true;
+            break;
+        }
         match accumulate(s, &cand) {
             Some(new) if new.ss < sys.ss => {
                 let gain = sys.ss - new.ss;

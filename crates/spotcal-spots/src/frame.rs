@@ -17,6 +17,17 @@ pub trait Pixel: Copy + Ord + Into<f64> + Send + Sync + 'static {
     /// The largest pixel value `<= v` (saturating at 0 and MAX); `None` when `v < 0`.
     /// For integer pixels `p > v` exactly when `p > floor_of(v)`.
     fn floor_of(v: f64) -> Option<Self>;
+    /// The `lo`-th and `hi`-th smallest values (0-based, `lo <= hi < values.len()`);
+    /// `values` may be reordered. By selection; 8-bit pixels count instead.
+    fn order_statistics(values: &mut [Self], lo: usize, hi: usize) -> (Self, Self) {
+        let h = *values.select_nth_unstable(hi).1;
+        let l = if lo < hi {
+            *values[..hi].select_nth_unstable(lo).1
+        } else {
+            h
+        };
+        (l, h)
+    }
 }
 
 impl Pixel for u8 {
@@ -27,6 +38,26 @@ impl Pixel for u8 {
     fn floor_of(v: f64) -> Option<Self> {
         // `as` saturates: values above 255 give 255, NaN gives 0 (and is excluded here).
         (v >= 0.0).then(|| v.floor() as u8)
+    }
+    fn order_statistics(values: &mut [Self], lo: usize, hi: usize) -> (Self, Self) {
+        // A 256-bin count beats selection on the ~64 samples of a background tile.
+        let mut counts = [0u32; 256];
+        for &v in values.iter() {
+            counts[v as usize] += 1;
+        }
+        let (mut seen, mut l, mut found_l) = (0usize, 0u8, false);
+        for (value, &c) in counts.iter().enumerate() {
+            seen += c as usize;
+            if !found_l && seen > lo {
+                l = value as u8;
+                found_l = true;
+            }
+            if seen > hi {
+                return (l, value as u8);
+            }
+        }
+        // Unreachable for hi < len: the counts sum to len. Fall back to the maximum.
+        (l, u8::MAX)
     }
 }
 
