@@ -78,7 +78,12 @@ proptest! {
         let img: Vec<u8> = render(&scene, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap().iter().map(|&v| v as u8).collect();
         let spots = Detector::new(DetectorConfig::default()).unwrap().detect_view(&FrameView::new(&img, 64, 64).unwrap()).unwrap();
         prop_assert_eq!(spots.len(), 1);
-        prop_assert!((spots[0].centre - Point2::new(cx, cy)).norm() < 0.05, "{:?} vs ({cx}, {cy})", spots[0].centre);
+        // Six times a rough centre standard deviation: 0.0044 px for r = 3 at 208 DN
+        // (the CRB test), scaling as 1 / amplitude and 1 / sqrt(perimeter). Accuracy
+        // itself is the CRB test's job; this checks "found once, where it is".
+        let sigma = 0.0044 * (208.0 / amp) * (3.0 / r).sqrt();
+        let err = (spots[0].centre - Point2::new(cx, cy)).norm();
+        prop_assert!(err < 6.0 * sigma * std::f64::consts::SQRT_2, "{:?} vs ({cx}, {cy}): {err} px", spots[0].centre);
         prop_assert!((spots[0].radius - r).abs() < 0.3, "radius {} vs {r}", spots[0].radius);
         if let Some(e) = &spots[0].ellipse {
             prop_assert!((e.centre - Point2::new(cx, cy)).norm() < 0.1);
