@@ -437,6 +437,24 @@ fn segment<T: Pixel>(view: &FrameView<'_, T>, bg: &Background, thr: &[f64]) -> V
     })
 }
 
+/// The spot's outline: the longest closed iso-contour of the background-subtracted
+/// window at `level` (else the longest open one), with the ellipse fitted to it.
+pub(crate) fn half_level_outline(
+    values: &[f64],
+    width: usize,
+    height: usize,
+    level: f64,
+    origin: Point2<f64>,
+) -> (Vec<Point2<f64>>, Option<crate::ellipse::Ellipse>) {
+    let best = iso_contours(values, width, height, level, origin)
+        .into_iter()
+        .max_by_key(|k| (k.closed, k.points.len()))
+        .map(|k| k.points)
+        .unwrap_or_default();
+    let ellipse = fit_ellipse(&best).ok();
+    (best, ellipse)
+}
+
 /// Largest value of a slice, in 16 independent lanes so that it vectorises.
 #[inline]
 fn seg_max<T: Pixel>(seg: &[T]) -> Option<T> {
@@ -693,14 +711,7 @@ fn measure<T: Pixel>(
             .zip(&excluded)
             .map(|(v, &e)| if e { 0.0 } else { v - background })
             .collect();
-        let contours = iso_contours(&sub, ww, wh, level, Point2::new(x0 as f64, y0 as f64));
-        let best = contours
-            .into_iter()
-            .max_by_key(|k| (k.closed, k.points.len()))
-            .map(|k| k.points)
-            .unwrap_or_default();
-        let ellipse = fit_ellipse(&best).ok();
-        (best, ellipse)
+        half_level_outline(&sub, ww, wh, level, Point2::new(x0 as f64, y0 as f64))
     } else {
         (Vec::new(), None)
     };

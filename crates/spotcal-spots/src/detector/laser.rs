@@ -12,8 +12,6 @@ use nalgebra::Point2;
 use super::DetectorConfig;
 use super::LaserConfig;
 use crate::background::{Background, median};
-use crate::contour::iso_contours;
-use crate::ellipse::fit_ellipse;
 use crate::frame::{FrameView, Pixel};
 use crate::spot::{CentreMethod, Spot};
 
@@ -121,19 +119,13 @@ pub(super) fn detect<T: Pixel>(
         for y in y0..=y1 {
             sub.extend(sm[y * w + x0..=y * w + x1].iter().map(|v| v - background));
         }
-        let best = iso_contours(
+        super::half_level_outline(
             &sub,
             ww,
             wh,
             0.5 * amplitude,
             Point2::new(x0 as f64, y0 as f64),
         )
-        .into_iter()
-        .max_by_key(|k| (k.closed, k.points.len()))
-        .map(|k| k.points)
-        .unwrap_or_default();
-        let e = fit_ellipse(&best).ok();
-        (best, e)
     } else {
         (Vec::new(), None)
     };
