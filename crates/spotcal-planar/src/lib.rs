@@ -1,39 +1,31 @@
 //! # spotcal-planar
 //!
-//! Planar pose of the PDTPM end effector from an LED array (Neumayr, Zsombor-Murray &
-//! O'Leary 2011): LED layout, identification, camera calibration at a known pose
-//! (`ff_from_image`), pose (a, b, phi) by 2-D Procrustes.
-//!
-//! **Status:** skeleton. The implementation is tracked in issue 4; until then this crate
-//! only fixes its place in the workspace, its conventions and its error type.
+//! Planar pose of a planar parallel robot's end effector from one camera and an LED array
+//! (Neumayr, Zsombor-Murray & O'Leary 2011): the LED layout, identification of detected
+//! spots, camera calibration at a known pose (`ff_from_image`, by the Harker-O'Leary closed
+//! form refined on the LEDs' contours, eqs. 17-21), and pose measurement `(a, b, phi)` by
+//! 2-D Procrustes (eq. 22) with its covariance. No hand-eye calibration is needed: the
+//! homography maps the image straight to the robot's fixed frame.
 //!
 //! # Conventions
 //!
-//! - Frames: FF (fixed frame of the robot), EE (end-effector frame), image (pixels).
-//!   `ff_from_ee` is the pose (a, b, phi): `X_ff = R(phi) x_ee + (a, b)`.
-//! - Units: mm and radians; pixels with the top-left pixel centre at (0, 0).
+//! - Frames: FF (fixed frame of the robot, mm), EE (end-effector frame, mm), image
+//!   (pixels, x right, y down, top-left pixel centre at (0, 0)).
+//! - A pose `(a, b, phi)` is `ff_from_ee`: `X_ff = R(phi) x_ee + (a, b)`, phi in (-pi, pi].
+//! - `ff_from_image` maps homogeneous (undistorted) pixels to homogeneous FF coordinates.
+//! - Units: mm and radians; standard deviations in the same units.
 
-use thiserror::Error;
+mod calibrate;
+pub mod contour_refine;
+mod error;
+pub mod identify;
+mod layout;
+mod measure;
+mod pose;
+pub mod stats;
 
-/// Errors of `spotcal-planar`.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[non_exhaustive]
-pub enum PlanarError {
-    /// Fewer data than needed.
-    #[error("not enough points: needed {needed}, got {got}")]
-    NotEnoughPoints {
-        /// Minimum number required.
-        needed: usize,
-        /// Number supplied.
-        got: usize,
-    },
-    /// The data do not determine the answer.
-    #[error("degenerate configuration: {reason}")]
-    Degenerate {
-        /// What is degenerate.
-        reason: String,
-    },
-    /// An error from the geometry layer.
-    #[error(transparent)]
-    Geometry(#[from] spotcal_geometry::GeometryError),
-}
+pub use calibrate::{Calibration, CalibrationConfig, CalibrationMethod, calibrate};
+pub use error::{PlanarError, Result};
+pub use layout::{Led, LedLayout, Symmetry};
+pub use measure::{PoseMeasurement, measure};
+pub use pose::{PlanarPose, PoseFit, fit_pose, wrap};

@@ -1,0 +1,55 @@
+//! The crate's one error type.
+
+use thiserror::Error;
+
+/// Everything that can go wrong in `spotcal-planar`.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum PlanarError {
+    /// Fewer LEDs than the step needs (4 to calibrate, 2 to measure).
+    #[error("not enough LEDs: needed {needed}, got {got}")]
+    NotEnoughLeds {
+        /// Minimum number required.
+        needed: usize,
+        /// Number available.
+        got: usize,
+    },
+    /// Two LEDs share an id.
+    #[error("duplicate LED id {id:?}")]
+    DuplicateId {
+        /// The id.
+        id: String,
+    },
+    /// An id that the layout does not have.
+    #[error("unknown LED id {id:?}")]
+    UnknownId {
+        /// The id.
+        id: String,
+    },
+    /// A value out of range (radius, coordinates, pose).
+    #[error("invalid {name}: {reason}")]
+    Invalid {
+        /// What.
+        name: &'static str,
+        /// Why.
+        reason: String,
+    },
+    /// The geometry does not determine the answer.
+    #[error("degenerate configuration: {reason}")]
+    Degenerate {
+        /// What is degenerate.
+        reason: String,
+    },
+    /// The detected spots could not be matched to the layout.
+    #[error("identification failed: {reason}")]
+    Identification {
+        /// Why.
+        reason: String,
+    },
+    /// An error from the geometry layer.
+    #[error(transparent)]
+    Geometry(#[from] spotcal_geometry::GeometryError),
+}
+
+/// Result alias for this crate.
+pub type Result<T, E = PlanarError> = std::result::Result<T, E>;

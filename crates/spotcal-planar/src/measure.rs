@@ -1,0 +1,104 @@
+//! Pose measurement (Neumayr et al. 2011, sec. 4.3, eq. 22): identified LEDs mapped to
+//! FF with `ff_from_image`, then the planar rigid motion by weighted 2-D Procrustes, with
+//! the covariance of the pose from the centres' noise and the calibration's uncertainty.
+
+use nalgebra::{DMatrix, Matrix2, Matrix3, Point2, SMatrix};
+use spotcal_spots::Spot;
+
+use crate::calibrate::{Calibration, undistort};
+use crate::identify;
+use crate::pose::{PlanarPose, fit_pose};
+use crate::{PlanarError, Result};
+
+/// A measured pose.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct PoseMeasurement {
+    /// The pose `ff_from_ee`.
+    pub pose: PlanarPose,
+    /// Covariance of (a, b, phi).
+    pub covariance: Matrix3<f64>,
+    /// Ids of the LEDs used.
+    pub leds: Vec<String>,
+    /// RMS distance between the LEDs' mapped centres and the fitted layout, mm.
+    pub rms_mm: f64,
+}
+
+impl PoseMeasurement {
+    /// Standard deviations of (a, b, phi).
+    pub fn std(&self) -> [f64; 3] {
+        [
+            self.covariance[(0, 0)].max(0.0).sqrt(),
+            self.covariance[(1, 1)].max(0.0).sqrt(),
+            self.covariance[(2, 2)].max(0.0).sqrt(),
+        ]
+    }
+}
+
+/// Measure the EE pose from the spots of one image. Needs at least 2 identified LEDs.
+/// Each spot's `centre_std` (px) enters the covariance; spots without one count with
+/// `fallback_std_px`.
+pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Result<PoseMeasurement> {
+    let h = &cal.ff_from_image;
+    let centres: Vec<Point2<f64>> = spots
+        .iter()
+        .map(|s| undistort(&cal.camera, &s.centre))
+        .collect::<Result<_>>()?;
+    let mapped: Vec<Point2<f64>> = centres
+        .iter()
+        .map(|p| h.to_plane(p))
+        .collect::<Option<_>>()
+        .ok_or_else(|| PlanarError::Degenerate {
+            reason: "a spot maps to infinity on the plane".into(),
+        })?;
+    let id = identify::on_plane(&mapped, &cal.layout)?;
+    let ee_all = cal.layout.positions();
+    let ee: Vec<_> = id.matches.iter().map(|m| ee_all[m.led]).collect();
+    let ff: Vec<_> = id.matches.iter().map(|m| mapped[m.spot]).collect();
+    // Covariance of the FF points: centre noise through H (independent per LED) plus the
+    // homography's uncertainty (shared by all LEDs).
+    let g = h.plane_from_image() / h.plane_from_image()[(2, 2)];
+    let n = ee.len();
+    let mut j_h = DMatrix::zeros(2 * n, 8);
+    let mut cov = DMatrix::zeros(2 * n, 2 * n);
+    for (k, m) in id.matches.iter().enumerate() {
+        let p = centres[m.spot];
+        let w = g[(2, 0)] * p.x + g[(2, 1)] * p.y + 1.0;
+        let (x, y) = (ff[k].x, ff[k].y);
+        let q = [p.x / w, p.y / w, 1.0 / w];
+        for c in 0..3 {
+            j_h[(2 * k, c)] = q[c];
+            j_h[(2 * k + 1, 3 + c)] = q[c];
+        }
+        j_h[(2 * k, 6)] = -x * q[0];
+        j_h[(2 * k, 7)] = -x * q[1];
+        j_h[(2 * k + 1, 6)] = -y * q[0];
+        j_h[(2 * k + 1, 7)] = -y * q[1];
+        let jq = Matrix2::new(
+            (g[(0, 0)] - x * g[(2, 0)]) / w,
+            (g[(0, 1)] - x * g[(2, 1)]) / w,
+            (g[(1, 0)] - y * g[(2, 0)]) / w,
+            (g[(1, 1)] - y * g[(2, 1)]) / w,
+        );
+        let sd = spots[m.spot].centre_std.unwrap_or([fallback_std_px; 2]);
+        let cq = Matrix2::new(sd[0] * sd[0], 0.0, 0.0, sd[1] * sd[1]);
+        let cx = jq * cq * jq.transpose();
+        for r in 0..2 {
+            for c in 0..2 {
+                cov[(2 * k + r, 2 * k + c)] += cx[(r, c)];
+            }
+        }
+    }
+    if let Some(ch) = &cal.covariance {
+        let ch: SMatrix<f64, 8, 8> = *ch;
+        let chd = DMatrix::from_fn(8, 8, |r, c| ch[(r, c)]);
+        cov += &j_h * chd * j_h.transpose();
+    }
+    let fit = fit_pose(&ee, &ff, &cov)?;
+    Ok(PoseMeasurement {
+        pose: fit.pose,
+        covariance: fit.covariance,
+        leds: id.matches.iter().map(|m| cal.layout.leds()[m.led].id.clone()).collect(),
+        rms_mm: fit.rms_mm,
+    })
+}

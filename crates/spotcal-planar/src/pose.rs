@@ -1,0 +1,122 @@
+//! Planar poses and their least-squares fit (Neumayr et al. 2011, eq. 22).
+
+use nalgebra::{DMatrix, Matrix3, Point2, Vector2};
+use spotcal_geometry::rigid::fit_rigid_2d;
+
+use crate::{PlanarError, Result};
+
+/// A planar pose `ff_from_ee`: `X_ff = R(phi) x_ee + (a, b)`, mm and rad,
+/// phi in (-pi, pi].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanarPose {
+    /// Translation along FF x, mm.
+    pub a: f64,
+    /// Translation along FF y, mm.
+    pub b: f64,
+    /// Rotation, rad.
+    pub phi: f64,
+}
+
+impl PlanarPose {
+    /// A pose from its components; errors on non-finite values.
+    pub fn new(a: f64, b: f64, phi: f64) -> Result<Self> {
+        if !(a.is_finite() && b.is_finite() && phi.is_finite()) {
+            return Err(PlanarError::Invalid {
+                name: "pose",
+                reason: format!("({a}, {b}, {phi}) is not finite"),
+            });
+        }
+        Ok(Self { a, b, phi: wrap(phi) })
+    }
+
+    /// Map an EE point to FF.
+    pub fn apply(&self, x: &Point2<f64>) -> Point2<f64> {
+        let (s, c) = self.phi.sin_cos();
+        Point2::new(c * x.x - s * x.y + self.a, s * x.x + c * x.y + self.b)
+    }
+}
+
+/// Wrap an angle into (-pi, pi].
+pub fn wrap(phi: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let mut p = phi.rem_euclid(tau);
+    if p > std::f64::consts::PI {
+        p -= tau;
+    }
+    p
+}
+
+/// A fitted pose with its covariance.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct PoseFit {
+    /// The pose.
+    pub pose: PlanarPose,
+    /// Covariance of (a, b, phi), mm^2 / mm rad / rad^2.
+    pub covariance: Matrix3<f64>,
+    /// RMS distance between fitted and measured FF points, mm.
+    pub rms_mm: f64,
+}
+
+/// Least-squares planar pose from EE points and their measured FF positions (2-D
+/// Procrustes), with the covariance propagated from the 2n x 2n covariance `cov_ff` of
+/// the FF points (x0, y0, x1, y1, ...): `Cov = A Sigma A^T`, `A = (J^T J)^-1 J^T`,
+/// `J_j = [I, R'(phi) x_j]`. Needs at least 2 distinct points.
+pub fn fit_pose(ee: &[Point2<f64>], ff: &[Point2<f64>], cov_ff: &DMatrix<f64>) -> Result<PoseFit> {
+    let n = ee.len();
+    if n < 2 || ff.len() != n {
+        return Err(PlanarError::NotEnoughLeds { needed: 2, got: n.min(ff.len()) });
+    }
+    if cov_ff.nrows() != 2 * n || cov_ff.ncols() != 2 * n {
+        return Err(PlanarError::Invalid {
+            name: "covariance",
+            reason: format!("must be {0}x{0}, got {1}x{2}", 2 * n, cov_ff.nrows(), cov_ff.ncols()),
+        });
+    }
+    let fit = fit_rigid_2d(ee, ff, None)?;
+    let iso = fit.dst_from_src;
+    let pose = PlanarPose::new(iso.translation.x, iso.translation.y, iso.rotation.angle())?;
+    let (s, c) = pose.phi.sin_cos();
+    let mut j = DMatrix::zeros(2 * n, 3);
+    for (k, x) in ee.iter().enumerate() {
+        // d/dphi of R(phi) x = R'(phi) x.
+        let d = Vector2::new(-s * x.x - c * x.y, c * x.x - s * x.y);
+        j[(2 * k, 0)] = 1.0;
+        j[(2 * k + 1, 1)] = 1.0;
+        j[(2 * k, 2)] = d.x;
+        j[(2 * k + 1, 2)] = d.y;
+    }
+    let jtj = j.transpose() * &j;
+    let inv = jtj.try_inverse().ok_or_else(|| PlanarError::Degenerate {
+        reason: "the pose is not determined by the LEDs used (coincident points?)".into(),
+    })?;
+    let a = &inv * j.transpose();
+    let cov = &a * cov_ff * a.transpose();
+    let covariance = Matrix3::from_fn(|r, c| cov[(r, c)]);
+    Ok(PoseFit {
+        pose,
+        covariance,
+        rms_mm: fit.rms,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recovers_a_pose_and_propagates_isotropic_noise() {
+        let ee = [Point2::new(0.0, 0.0), Point2::new(40.0, 0.0), Point2::new(0.0, 30.0), Point2::new(25.0, 35.0)];
+        let truth = PlanarPose::new(-5.0, 690.0, 0.3).unwrap();
+        let ff: Vec<_> = ee.iter().map(|x| truth.apply(x)).collect();
+        let s2 = 0.01f64.powi(2);
+        let fit = fit_pose(&ee, &ff, &(DMatrix::identity(8, 8) * s2)).unwrap();
+        assert!((fit.pose.a - truth.a).abs() < 1e-12 && (fit.pose.phi - truth.phi).abs() < 1e-14);
+        // Isotropic noise: var(phi) = s^2 / sum |x_j - mean|^2.
+        let mean = ee.iter().fold(Vector2::zeros(), |a, p| a + p.coords) / 4.0;
+        let spread: f64 = ee.iter().map(|p| (p.coords - mean).norm_squared()).sum();
+        assert!((fit.covariance[(2, 2)] - s2 / spread).abs() < 1e-12 * s2 / spread + 1e-20);
+        assert!(fit_pose(&ee[..1], &ff[..1], &DMatrix::identity(2, 2)).is_err());
+        assert!((wrap(3.5 * std::f64::consts::PI) - (-0.5 * std::f64::consts::PI)).abs() < 1e-12);
+    }
+}
