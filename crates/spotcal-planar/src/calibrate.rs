@@ -122,18 +122,27 @@ pub fn calibrate(
         }
         CalibrationMethod::Contours => {
             let leds = contours_of(spots, &id.matches, &ff, &config.camera)?;
-            let r = refine_on_contours(&closed, &leds, layout.radius(), &ContourRefineConfig::default())?;
+            let r = refine_on_contours(
+                &closed,
+                &leds,
+                layout.radius(),
+                &ContourRefineConfig::default(),
+            )?;
             (r.homography, r.covariance, Some(r.radius_offset))
         }
     };
     let (mut ss_mm, mut ss_px) = (0.0, 0.0);
     for (p, x) in img.iter().zip(&ff) {
-        let q = ff_from_image.to_plane(p).ok_or_else(|| PlanarError::Degenerate {
-            reason: "an LED maps to infinity".into(),
-        })?;
-        let r = ff_from_image.to_image(x).ok_or_else(|| PlanarError::Degenerate {
-            reason: "an LED maps to infinity".into(),
-        })?;
+        let q = ff_from_image
+            .to_plane(p)
+            .ok_or_else(|| PlanarError::Degenerate {
+                reason: "an LED maps to infinity".into(),
+            })?;
+        let r = ff_from_image
+            .to_image(x)
+            .ok_or_else(|| PlanarError::Degenerate {
+                reason: "an LED maps to infinity".into(),
+            })?;
         ss_mm += (q - x).norm_squared();
         ss_px += (r - p).norm_squared();
     }
@@ -142,7 +151,11 @@ pub fn calibrate(
         ff_from_image,
         layout: layout.clone(),
         pose,
-        identified: id.matches.iter().map(|m| layout.leds()[m.led].id.clone()).collect(),
+        identified: id
+            .matches
+            .iter()
+            .map(|m| layout.leds()[m.led].id.clone())
+            .collect(),
         rms_mm: (ss_mm / k).sqrt(),
         rms_px: (ss_px / k).sqrt(),
         method: config.method,

@@ -43,7 +43,11 @@ pub struct Identification {
 }
 
 /// Greedy nearest matching of predicted LED positions to spots within `tol`.
-fn match_predictions(pred: &[Option<Point2<f64>>], spots: &[Point2<f64>], tol: f64) -> (Vec<Match>, f64) {
+fn match_predictions(
+    pred: &[Option<Point2<f64>>],
+    spots: &[Point2<f64>],
+    tol: f64,
+) -> (Vec<Match>, f64) {
     let mut cand: Vec<(f64, usize, usize)> = Vec::new();
     for (l, p) in pred.iter().enumerate() {
         let Some(p) = p else { continue };
@@ -80,7 +84,11 @@ fn triples(pts: &[Point2<f64>], all_up_to: usize, k: usize) -> Vec<[usize; 3]> {
             (a + 1..n).collect()
         } else {
             let mut nb: Vec<usize> = (0..n).filter(|&b| b != a).collect();
-            nb.sort_by(|&x, &y| (pts[x] - pts[a]).norm().total_cmp(&(pts[y] - pts[a]).norm()));
+            nb.sort_by(|&x, &y| {
+                (pts[x] - pts[a])
+                    .norm()
+                    .total_cmp(&(pts[y] - pts[a]).norm())
+            });
             nb.truncate(k);
             nb
         };
@@ -99,10 +107,17 @@ fn triples(pts: &[Point2<f64>], all_up_to: usize, k: usize) -> Vec<[usize; 3]> {
 
 /// Identify LEDs among image spots without any prior on the view (calibration).
 /// Needs at least `min_matches` (>= 4) LEDs.
-pub fn in_image(spots: &[Point2<f64>], layout: &LedLayout, min_matches: usize) -> Result<Identification> {
+pub fn in_image(
+    spots: &[Point2<f64>],
+    layout: &LedLayout,
+    min_matches: usize,
+) -> Result<Identification> {
     let min_matches = min_matches.max(4);
     if spots.len() < min_matches {
-        return Err(PlanarError::NotEnoughLeds { needed: min_matches, got: spots.len() });
+        return Err(PlanarError::NotEnoughLeds {
+            needed: min_matches,
+            got: spots.len(),
+        });
     }
     let ee = layout.positions();
     let m = spots.len();
@@ -125,7 +140,16 @@ pub fn in_image(spots: &[Point2<f64>], layout: &LedLayout, min_matches: usize) -
     // The LED side needs every order of each triple; the spot side one order.
     let led_triples: Vec<[usize; 3]> = triples(&ee, 10, 4)
         .into_iter()
-        .flat_map(|[a, b, c]| [[a, b, c], [a, c, b], [b, a, c], [b, c, a], [c, a, b], [c, b, a]])
+        .flat_map(|[a, b, c]| {
+            [
+                [a, b, c],
+                [a, c, b],
+                [b, a, c],
+                [b, c, a],
+                [c, a, b],
+                [c, b, a],
+            ]
+        })
         .collect();
     let spot_pts: Vec<Point2<f64>> = idx.iter().map(|&i| spots[i]).collect();
     let spot_triples = triples(&spot_pts, 16, 5);
@@ -137,7 +161,9 @@ pub fn in_image(spots: &[Point2<f64>], layout: &LedLayout, min_matches: usize) -
         }
         for &[a, b, c] in &led_triples {
             let dx = Matrix2::from_columns(&[ee[b] - ee[a], ee[c] - ee[a]]);
-            let Some(dx_inv) = dx.try_inverse() else { continue };
+            let Some(dx_inv) = dx.try_inverse() else {
+                continue;
+            };
             let lin = dp * dx_inv;
             // Plausible views only: singular value ratio below 4 (tilts up to ~75 deg).
             let svd = lin.svd(false, false);
@@ -146,8 +172,10 @@ pub fn in_image(spots: &[Point2<f64>], layout: &LedLayout, min_matches: usize) -
                 continue;
             }
             let off = p0.coords - lin * ee[a].coords;
-            let pred: Vec<Option<Point2<f64>>> =
-                ee.iter().map(|x| Some(Point2::from(lin * x.coords + off))).collect();
+            let pred: Vec<Option<Point2<f64>>> = ee
+                .iter()
+                .map(|x| Some(Point2::from(lin * x.coords + off)))
+                .collect();
             let tol = 0.3 * spacing * s0.min(s1);
             let (mt, ss) = match_predictions(&pred, spots, tol);
             let better = best
@@ -190,18 +218,28 @@ pub fn in_image(spots: &[Point2<f64>], layout: &LedLayout, min_matches: usize) -
         matches = next;
     }
     if matches.len() < min_matches {
-        return Err(PlanarError::NotEnoughLeds { needed: min_matches, got: matches.len() });
+        return Err(PlanarError::NotEnoughLeds {
+            needed: min_matches,
+            got: matches.len(),
+        });
     }
     // A symmetric layout admits other assignments that fit equally well.
     let ambiguous = !layout.symmetries().is_empty();
-    Ok(Identification { matches, rms, ambiguous })
+    Ok(Identification {
+        matches,
+        rms,
+        ambiguous,
+    })
 }
 
 /// Identify LEDs among spots already mapped to the plane (mm), under an unknown rigid
 /// motion (measurement). Needs at least 2 LEDs.
 pub fn on_plane(spots_ff: &[Point2<f64>], layout: &LedLayout) -> Result<Identification> {
     if spots_ff.len() < 2 {
-        return Err(PlanarError::NotEnoughLeds { needed: 2, got: spots_ff.len() });
+        return Err(PlanarError::NotEnoughLeds {
+            needed: 2,
+            got: spots_ff.len(),
+        });
     }
     let ee = layout.positions();
     let spacing = layout.min_spacing();
@@ -227,8 +265,10 @@ pub fn on_plane(spots_ff: &[Point2<f64>], layout: &LedLayout) -> Result<Identifi
                     let (s, c) = phi.sin_cos();
                     let rot = Matrix2::new(c, -s, s, c);
                     let t: Vector2<f64> = spots_ff[i].coords - rot * ee[a].coords;
-                    let pred: Vec<Option<Point2<f64>>> =
-                        ee.iter().map(|x| Some(Point2::from(rot * x.coords + t))).collect();
+                    let pred: Vec<Option<Point2<f64>>> = ee
+                        .iter()
+                        .map(|x| Some(Point2::from(rot * x.coords + t)))
+                        .collect();
                     let (mt, ss) = match_predictions(&pred, spots_ff, tol);
                     let better = best
                         .as_ref()
@@ -252,8 +292,11 @@ pub fn on_plane(spots_ff: &[Point2<f64>], layout: &LedLayout) -> Result<Identifi
         }
         let src: Vec<_> = matches.iter().map(|m| ee[m.led]).collect();
         let dst: Vec<_> = matches.iter().map(|m| spots_ff[m.spot]).collect();
-        let Ok(fit) = fit_rigid_2d(&src, &dst, None) else { break };
-        let pred: Vec<Option<Point2<f64>>> = ee.iter().map(|x| Some(fit.dst_from_src * x)).collect();
+        let Ok(fit) = fit_rigid_2d(&src, &dst, None) else {
+            break;
+        };
+        let pred: Vec<Option<Point2<f64>>> =
+            ee.iter().map(|x| Some(fit.dst_from_src * x)).collect();
         let (next, ss) = match_predictions(&pred, spots_ff, tol);
         rms = (ss / next.len().max(1) as f64).sqrt();
         if next == matches {
@@ -262,7 +305,14 @@ pub fn on_plane(spots_ff: &[Point2<f64>], layout: &LedLayout) -> Result<Identifi
         matches = next;
     }
     if matches.len() < 2 {
-        return Err(PlanarError::NotEnoughLeds { needed: 2, got: matches.len() });
+        return Err(PlanarError::NotEnoughLeds {
+            needed: 2,
+            got: matches.len(),
+        });
     }
-    Ok(Identification { matches, rms, ambiguous: !layout.symmetries().is_empty() })
+    Ok(Identification {
+        matches,
+        rms,
+        ambiguous: !layout.symmetries().is_empty(),
+    })
 }

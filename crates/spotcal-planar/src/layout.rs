@@ -149,13 +149,21 @@ impl LedLayout {
                 continue;
             }
             for reflection in [false, true] {
-                let src = if reflection { Vector2::new(va.x, -va.y) } else { va };
+                let src = if reflection {
+                    Vector2::new(va.x, -va.y)
+                } else {
+                    va
+                };
                 let angle = src.y.atan2(src.x);
                 let angle = vb.y.atan2(vb.x) - angle;
                 let rot = Rotation2::new(angle);
                 let map = |p: &Point2<f64>| {
                     let v = p - c;
-                    let v = if reflection { Vector2::new(v.x, -v.y) } else { v };
+                    let v = if reflection {
+                        Vector2::new(v.x, -v.y)
+                    } else {
+                        v
+                    };
                     c + rot * v
                 };
                 let mut perm = Vec::with_capacity(pts.len());
@@ -198,15 +206,34 @@ mod tests {
 
     #[test]
     fn validation() {
-        let ok = vec![led("a", 0.0, 0.0), led("b", 40.0, 0.0), led("c", 0.0, 25.0), led("d", 30.0, 35.0)];
+        let ok = vec![
+            led("a", 0.0, 0.0),
+            led("b", 40.0, 0.0),
+            led("c", 0.0, 25.0),
+            led("d", 30.0, 35.0),
+        ];
         assert!(LedLayout::new(2.5, ok.clone()).is_ok());
-        assert!(matches!(LedLayout::new(2.5, ok[..3].to_vec()), Err(PlanarError::NotEnoughLeds { needed: 4, got: 3 })));
+        assert!(matches!(
+            LedLayout::new(2.5, ok[..3].to_vec()),
+            Err(PlanarError::NotEnoughLeds { needed: 4, got: 3 })
+        ));
         let mut dup = ok.clone();
         dup[3].id = "a".into();
-        assert!(matches!(LedLayout::new(2.5, dup), Err(PlanarError::DuplicateId { .. })));
+        assert!(matches!(
+            LedLayout::new(2.5, dup),
+            Err(PlanarError::DuplicateId { .. })
+        ));
         assert!(LedLayout::new(0.0, ok.clone()).is_err());
-        let line = vec![led("a", 0.0, 0.0), led("b", 10.0, 0.0), led("c", 20.0, 0.0), led("d", 30.0, 0.0)];
-        assert!(matches!(LedLayout::new(1.0, line), Err(PlanarError::Degenerate { .. })));
+        let line = vec![
+            led("a", 0.0, 0.0),
+            led("b", 10.0, 0.0),
+            led("c", 20.0, 0.0),
+            led("d", 30.0, 0.0),
+        ];
+        assert!(matches!(
+            LedLayout::new(1.0, line),
+            Err(PlanarError::Degenerate { .. })
+        ));
         let mut overlap = ok;
         overlap[1].position = Point2::new(1.0, 1.0);
         assert!(LedLayout::new(2.5, overlap).is_err());
@@ -214,13 +241,40 @@ mod tests {
 
     #[test]
     fn symmetric_layouts_are_reported() {
-        let square = LedLayout::new(1.0, vec![led("a", 0.0, 0.0), led("b", 10.0, 0.0), led("c", 10.0, 10.0), led("d", 0.0, 10.0)]).unwrap();
+        let square = LedLayout::new(
+            1.0,
+            vec![
+                led("a", 0.0, 0.0),
+                led("b", 10.0, 0.0),
+                led("c", 10.0, 10.0),
+                led("d", 0.0, 10.0),
+            ],
+        )
+        .unwrap();
         // The square has 3 rotations and 4 reflections besides the identity.
         assert_eq!(square.symmetries().len(), 7);
-        let asym = LedLayout::new(1.0, vec![led("a", 0.0, 0.0), led("b", 40.0, 0.0), led("c", 0.0, 25.0), led("d", 31.0, 37.0)]).unwrap();
+        let asym = LedLayout::new(
+            1.0,
+            vec![
+                led("a", 0.0, 0.0),
+                led("b", 40.0, 0.0),
+                led("c", 0.0, 25.0),
+                led("d", 31.0, 37.0),
+            ],
+        )
+        .unwrap();
         assert!(asym.symmetries().is_empty());
         // smocap's m0 marker: (0,0), (0,45), (0,-45), (40,0) is mirror-symmetric.
-        let m0 = LedLayout::new(2.0, vec![led("a", 0.0, 0.0), led("b", 0.0, 45.0), led("c", 0.0, -45.0), led("d", 40.0, 0.0)]).unwrap();
+        let m0 = LedLayout::new(
+            2.0,
+            vec![
+                led("a", 0.0, 0.0),
+                led("b", 0.0, 45.0),
+                led("c", 0.0, -45.0),
+                led("d", 40.0, 0.0),
+            ],
+        )
+        .unwrap();
         let s = m0.symmetries();
         assert_eq!(s.len(), 1);
         assert!(s[0].reflection);

@@ -5,7 +5,7 @@
 use nalgebra::{DMatrix, Matrix2, Matrix3, Point2, SMatrix};
 use spotcal_spots::Spot;
 
-use crate::calibrate::{Calibration, undistort};
+use crate::calibrate::{Calibration, CalibrationMethod, undistort};
 use crate::identify;
 use crate::pose::{PlanarPose, fit_pose};
 use crate::{PlanarError, Result};
@@ -54,7 +54,33 @@ pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Resul
     let id = identify::on_plane(&mapped, &cal.layout)?;
     let ee_all = cal.layout.positions();
     let ee: Vec<_> = id.matches.iter().map(|m| ee_all[m.led]).collect();
-    let ff: Vec<_> = id.matches.iter().map(|m| mapped[m.spot]).collect();
+    // With a contour calibration, each LED's FF centre is the centre of the circle its
+    // mapped contour draws: free of the perspective bias of blob centres (about
+    // f (R/Z)^2 sin(2 tilt) / 2 px, 3-4 um in the paper's set-up), which a contour-refined
+    // homography does not absorb the way a centre-fitted one does at the calibration pose.
+    let use_contours = cal.method == CalibrationMethod::Contours;
+    let offset = cal.radius_offset.unwrap_or(0.0);
+    let circles: Vec<Option<(Point2<f64>, f64)>> = id
+        .matches
+        .iter()
+        .map(|m| {
+            if !use_contours {
+                return Ok(None);
+            }
+            let pts = spots[m.spot]
+                .contour
+                .iter()
+                .map(|p| undistort(&cal.camera, p))
+                .collect::<Result<Vec<_>>>()?;
+            Ok(contour_circle(&pts, h, offset))
+        })
+        .collect::<Result<_>>()?;
+    let ff: Vec<_> = id
+        .matches
+        .iter()
+        .zip(&circles)
+        .map(|(m, c)| c.map_or(mapped[m.spot], |c| c.0))
+        .collect();
     // Covariance of the FF points: centre noise through H (independent per LED) plus the
     // homography's uncertainty (shared by all LEDs).
     let g = h.plane_from_image() / h.plane_from_image()[(2, 2)];
@@ -80,9 +106,14 @@ pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Resul
             (g[(1, 0)] - y * g[(2, 0)]) / w,
             (g[(1, 1)] - y * g[(2, 1)]) / w,
         );
-        let sd = spots[m.spot].centre_std.unwrap_or([fallback_std_px; 2]);
-        let cq = Matrix2::new(sd[0] * sd[0], 0.0, 0.0, sd[1] * sd[1]);
-        let cx = jq * cq * jq.transpose();
+        let cx = match circles[k] {
+            Some((_, var)) => Matrix2::new(var, 0.0, 0.0, var),
+            None => {
+                let sd = spots[m.spot].centre_std.unwrap_or([fallback_std_px; 2]);
+                let cq = Matrix2::new(sd[0] * sd[0], 0.0, 0.0, sd[1] * sd[1]);
+                jq * cq * jq.transpose()
+            }
+        };
         for r in 0..2 {
             for c in 0..2 {
                 cov[(2 * k + r, 2 * k + c)] += cx[(r, c)];
@@ -98,7 +129,69 @@ pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Resul
     Ok(PoseMeasurement {
         pose: fit.pose,
         covariance: fit.covariance,
-        leds: id.matches.iter().map(|m| cal.layout.leds()[m.led].id.clone()).collect(),
+        leds: id
+            .matches
+            .iter()
+            .map(|m| cal.layout.leds()[m.led].id.clone())
+            .collect(),
         rms_mm: fit.rms_mm,
     })
+}
+
+/// The FF circle drawn by a contour: points moved by `offset` px along their outward
+/// directions (the calibration's contour offset), mapped to FF, and fitted by the
+/// algebraic (Kasa) circle fit. Returns the centre and its variance per axis,
+/// `2 s^2 / N` with `s` the RMS radial residual; `None` for fewer than 8 points.
+fn contour_circle(
+    pts: &[Point2<f64>],
+    h: &spotcal_geometry::homography::Homography,
+    offset: f64,
+) -> Option<(Point2<f64>, f64)> {
+    if pts.len() < 8 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let mean = pts
+        .iter()
+        .fold(nalgebra::Vector2::zeros(), |a, p| a + p.coords)
+        / n;
+    let mapped: Vec<Point2<f64>> = pts
+        .iter()
+        .map(|p| {
+            let d = p.coords - mean;
+            let len = d.norm();
+            let q = if len > 0.0 {
+                p + d * (offset / len)
+            } else {
+                *p
+            };
+            h.to_plane(&q)
+        })
+        .collect::<Option<_>>()?;
+    let c0 = mapped
+        .iter()
+        .fold(nalgebra::Vector2::zeros(), |a, p| a + p.coords)
+        / n;
+    // x^2 + y^2 + D x + E y + F = 0 on centred points, by linear least squares.
+    let mut ata = Matrix3::zeros();
+    let mut atb = nalgebra::Vector3::zeros();
+    for p in &mapped {
+        let (x, y) = (p.x - c0.x, p.y - c0.y);
+        let row = nalgebra::Vector3::new(x, y, 1.0);
+        ata += row * row.transpose();
+        atb -= row * (x * x + y * y);
+    }
+    let sol = ata.cholesky()?.solve(&atb);
+    let centre = Point2::new(c0.x - sol.x / 2.0, c0.y - sol.y / 2.0);
+    let r2 = (sol.x * sol.x + sol.y * sol.y) / 4.0 - sol.z;
+    if !(r2 > 0.0) {
+        return None;
+    }
+    let r = r2.sqrt();
+    let ss: f64 = mapped
+        .iter()
+        .map(|p| ((p - centre).norm() - r).powi(2))
+        .sum();
+    let var = 2.0 * ss / (n - 3.0).max(1.0) / n;
+    Some((centre, var))
 }

@@ -26,7 +26,11 @@ impl PlanarPose {
                 reason: format!("({a}, {b}, {phi}) is not finite"),
             });
         }
-        Ok(Self { a, b, phi: wrap(phi) })
+        Ok(Self {
+            a,
+            b,
+            phi: wrap(phi),
+        })
     }
 
     /// Map an EE point to FF.
@@ -65,12 +69,20 @@ pub struct PoseFit {
 pub fn fit_pose(ee: &[Point2<f64>], ff: &[Point2<f64>], cov_ff: &DMatrix<f64>) -> Result<PoseFit> {
     let n = ee.len();
     if n < 2 || ff.len() != n {
-        return Err(PlanarError::NotEnoughLeds { needed: 2, got: n.min(ff.len()) });
+        return Err(PlanarError::NotEnoughLeds {
+            needed: 2,
+            got: n.min(ff.len()),
+        });
     }
     if cov_ff.nrows() != 2 * n || cov_ff.ncols() != 2 * n {
         return Err(PlanarError::Invalid {
             name: "covariance",
-            reason: format!("must be {0}x{0}, got {1}x{2}", 2 * n, cov_ff.nrows(), cov_ff.ncols()),
+            reason: format!(
+                "must be {0}x{0}, got {1}x{2}",
+                2 * n,
+                cov_ff.nrows(),
+                cov_ff.ncols()
+            ),
         });
     }
     let fit = fit_rigid_2d(ee, ff, None)?;
@@ -106,7 +118,12 @@ mod tests {
 
     #[test]
     fn recovers_a_pose_and_propagates_isotropic_noise() {
-        let ee = [Point2::new(0.0, 0.0), Point2::new(40.0, 0.0), Point2::new(0.0, 30.0), Point2::new(25.0, 35.0)];
+        let ee = [
+            Point2::new(0.0, 0.0),
+            Point2::new(40.0, 0.0),
+            Point2::new(0.0, 30.0),
+            Point2::new(25.0, 35.0),
+        ];
         let truth = PlanarPose::new(-5.0, 690.0, 0.3).unwrap();
         let ff: Vec<_> = ee.iter().map(|x| truth.apply(x)).collect();
         let s2 = 0.01f64.powi(2);

@@ -46,7 +46,10 @@ fn component(errors: &[f64]) -> ComponentStats {
 pub fn pose_stats(measured: &[PlanarPose], reference: &PlanarPose) -> PoseStats {
     let ea: Vec<f64> = measured.iter().map(|p| p.a - reference.a).collect();
     let eb: Vec<f64> = measured.iter().map(|p| p.b - reference.b).collect();
-    let ep: Vec<f64> = measured.iter().map(|p| wrap(p.phi - reference.phi)).collect();
+    let ep: Vec<f64> = measured
+        .iter()
+        .map(|p| wrap(p.phi - reference.phi))
+        .collect();
     PoseStats {
         a: component(&ea),
         b: component(&eb),

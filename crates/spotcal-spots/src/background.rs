@@ -26,7 +26,9 @@ pub struct Background {
     /// within a tile), unaffected by the spots above the background. Thresholds use the
     /// larger of this and [`Background::noise`].
     pub spread: Vec<f64>,
-    /// Noise standard deviation, DN (floored at the quantisation noise 1/sqrt(12)).
+    /// Noise standard deviation per pixel, DN, quantisation included: the RMS of
+    /// differences of horizontal neighbours (over sqrt 2) within a robust clipping level
+    /// (floored at the quantisation noise 1/sqrt(12)).
     pub noise: f64,
 }
 
@@ -96,12 +98,24 @@ impl Background {
         let noise = if diffs.is_empty() {
             0.0
         } else {
+            // The MAD of integer differences is itself an integer (for 1.5 DN of noise it
+            // reads 1 and the estimate is 30 % low), so it only sets a clipping level;
+            // the noise is the RMS of the differences within it (5 MAD-sigmas: edges and
+            // spots are out, the Gaussian core is kept whole).
             let mid = diffs.len() / 2;
             let m = *diffs.select_nth_unstable(mid).1;
-            for d in diffs.iter_mut() {
-                *d = (*d - m).abs();
+            let mut dev: Vec<i64> = diffs.iter().map(|d| (d - m).abs()).collect();
+            let mad = *dev.select_nth_unstable(mid).1 as f64;
+            let clip = (5.0 * 1.4826 * mad).max(3.0);
+            let (mut ss, mut k) = (0.0, 0usize);
+            for &d in &diffs {
+                let e = (d - m) as f64;
+                if e.abs() <= clip {
+                    ss += e * e;
+                    k += 1;
+                }
             }
-            1.4826 * *diffs.select_nth_unstable(mid).1 as f64 / std::f64::consts::SQRT_2
+            (ss / (2 * k.max(1)) as f64).sqrt()
         };
         Self {
             tile,

@@ -680,6 +680,7 @@ fn measure<T: Pixel>(
                 background: local_bg,
                 edge_width: 1.0,
             },
+            bg.noise,
         )
         .filter(plausible)
     } else {

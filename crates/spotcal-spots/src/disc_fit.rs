@@ -1,14 +1,18 @@
 //! Sub-pixel centre of a high-SNR spot by fitting a blurred-disc model.
 //!
-//! An LED seen head-on is a uniform disc blurred by the optics and integrated by the
-//! pixel. Near its edge that is, to a very good approximation, a step smoothed by a
-//! Gaussian of width `s`:
+//! An LED is a uniform disc, blurred by the optics and integrated by the pixel; seen at
+//! a tilt its image is an ellipse. Near its edge that is, to a very good approximation, a
+//! step smoothed by a Gaussian of width `s`:
 //!
 //! ```text
-//! mu(p) = b + A * Phi((R - |p - c|) / s)
+//! mu(p) = b + A * Phi((R - rho(p - c)) / s),
+//! rho(q)^2 = [(1 + e1) qx^2 + 2 e2 qx qy + (1 - e1) qy^2] / sqrt(1 - e1^2 - e2^2)
 //! ```
 //!
-//! with centre c, radius R, amplitude A, background b and the standard normal CDF Phi.
+//! with centre c, mean radius R, amplitude A, background b, the standard normal CDF Phi
+//! and the ellipticity (e1, e2) (a unit-determinant shape: (0, 0) is a circle). Without
+//! the ellipticity, the residuals of a tilted LED are dominated by the shape mismatch,
+//! which inflates the reported uncertainty several times (20 degrees of tilt: 5-7x).
 //! Least squares over the pixels of a band around the edge (where the position
 //! information is) is the maximum-likelihood estimate under Gaussian read noise, and it
 //! reaches the Cramér-Rao bound where the intensity-weighted centroid, which also sums the
@@ -19,8 +23,10 @@
 
 use nalgebra::{Matrix2, Point2, SMatrix, SVector};
 
-type Matrix6 = SMatrix<f64, 6, 6>;
-type Vector6 = SVector<f64, 6>;
+/// Parameters: cx, cy, R, A, b, s, e1, e2.
+const NP: usize = 8;
+type Matrix6 = SMatrix<f64, NP, NP>;
+type Vector6 = SVector<f64, NP>;
 
 /// Pixels of a window: coordinates and values in DN.
 pub(crate) struct Samples {
@@ -47,7 +53,7 @@ pub(crate) struct DiscFit {
     pub amplitude: f64,
     pub background: f64,
     pub edge_width: f64,
-    /// Covariance of the centre, px^2, from the residual variance.
+    /// Covariance of the centre, px^2: `noise^2 (J^T J)^-1` at the estimate.
     pub centre_cov: Matrix2<f64>,
 }
 
@@ -75,32 +81,42 @@ struct Normal6 {
 }
 
 fn accumulate(s: &Samples, th: &Vector6) -> Option<Normal6> {
-    let (cx, cy, r, a, b, w) = (th[0], th[1], th[2], th[3], th[4], th[5]);
-    if !(w > 0.05 && r > 0.0) {
+    let (cx, cy, r, a, b, w, e1, e2) = (th[0], th[1], th[2], th[3], th[4], th[5], th[6], th[7]);
+    let k2 = 1.0 - e1 * e1 - e2 * e2;
+    if !(w > 0.05 && r > 0.0 && k2 > 0.04) {
         return None;
     }
+    let k = k2.sqrt();
+    let (ik, ik3) = (1.0 / k, 1.0 / (k * k2));
     let iw = 1.0 / w;
     let mut jtj = Matrix6::zeros();
     let mut jtr = Vector6::zeros();
     let mut ss = 0.0;
     for i in 0..s.v.len() {
-        let (dx, dy) = (s.x[i] - cx, s.y[i] - cy);
-        let rho = (dx * dx + dy * dy).sqrt().max(1e-9);
+        let (qx, qy) = (s.x[i] - cx, s.y[i] - cy);
+        let sq = (1.0 + e1) * qx * qx + 2.0 * e2 * qx * qy + (1.0 - e1) * qy * qy;
+        let rho = (sq * ik).sqrt().max(1e-9);
         let z = (r - rho) * iw;
         let (cdf, pdf) = phi_cdf_pdf(z);
         let res = b + a * cdf - s.v[i];
         ss += res * res;
         let g = a * pdf * iw;
-        let j = [g * dx / rho, g * dy / rho, g, cdf, 1.0, -g * z];
+        let i2r = 0.5 / rho;
+        // d rho / d(cx, cy, e1, e2).
+        let drx = -((1.0 + e1) * qx + e2 * qy) * ik / rho;
+        let dry = -(e2 * qx + (1.0 - e1) * qy) * ik / rho;
+        let de1 = ((qx * qx - qy * qy) * ik + sq * e1 * ik3) * i2r;
+        let de2 = (2.0 * qx * qy * ik + sq * e2 * ik3) * i2r;
+        let j = [-g * drx, -g * dry, g, cdf, 1.0, -g * z, -g * de1, -g * de2];
         // Upper triangle only; mirrored below.
-        for r in 0..6 {
-            for c in r..6 {
+        for r in 0..NP {
+            for c in r..NP {
                 jtj[(r, c)] += j[r] * j[c];
             }
             jtr[r] += j[r] * res;
         }
     }
-    for r in 0..6 {
+    for r in 0..NP {
         for c in 0..r {
             jtj[(r, c)] = jtj[(c, r)];
         }
@@ -110,7 +126,7 @@ fn accumulate(s: &Samples, th: &Vector6) -> Option<Normal6> {
 
 /// Levenberg-Marquardt fit; `None` if it fails or wanders off (then the caller keeps the
 /// centroid).
-pub(crate) fn fit_disc(s: &Samples, start: DiscStart) -> Option<DiscFit> {
+pub(crate) fn fit_disc(s: &Samples, start: DiscStart, noise: f64) -> Option<DiscFit> {
     let m = s.v.len();
     if m < 12 {
         return None;
@@ -122,6 +138,8 @@ pub(crate) fn fit_disc(s: &Samples, start: DiscStart) -> Option<DiscFit> {
         start.amplitude,
         start.background,
         start.edge_width,
+        0.0,
+        0.0,
     ]);
     let mut sys = accumulate(s, &th)?;
     let mut mu = 1e-3;
@@ -129,7 +147,7 @@ pub(crate) fn fit_disc(s: &Samples, start: DiscStart) -> Option<DiscFit> {
     let mut converged = false;
     for _ in 0..50 {
         let mut damped = sys.jtj;
-        for k in 0..6 {
+        for k in 0..NP {
             damped[(k, k)] += mu * sys.jtj[(k, k)].max(1e-12);
         }
         let Some(chol) = damped.cholesky() else {
@@ -181,7 +199,10 @@ pub(crate) fn fit_disc(s: &Samples, start: DiscStart) -> Option<DiscFit> {
         return None;
     }
     let inv = sys.jtj.cholesky()?.inverse();
-    let s2 = sys.ss / (m - 6) as f64;
+    // The Cramér-Rao bound at the estimate with the frame's measured pixel noise. (The
+    // residual variance would also count the model's small shape mismatch, which made the
+    // reported uncertainty 10-35 % conservative.)
+    let s2 = noise * noise;
     let centre_cov = inv.fixed_view::<2, 2>(0, 0) * s2;
     Some(DiscFit {
         centre: Point2::new(th[0], th[1]),
@@ -238,7 +259,7 @@ mod tests {
         for (i, v) in s.v.iter_mut().enumerate() {
             *v += 1e-6 * ((i % 3) as f64 - 1.0);
         }
-        let f = fit_disc(&s, start).unwrap();
+        let f = fit_disc(&s, start, 1e-6).unwrap();
         assert!((f.centre - c).norm() < 1e-6, "{:?}", f.centre);
         assert!((f.radius - r).abs() < 1e-6 && (f.edge_width - w).abs() < 1e-6);
     }
