@@ -9,4 +9,5 @@
 //! As the facade: mm, radians, pixels with the top-left pixel centre at (0, 0), frames
 //! `a_from_b`.
 
+pub mod led_scene;
 pub mod plane_scene;

@@ -22,6 +22,113 @@ struct Cli {
 enum Command {
     /// Point pairs of a camera viewing a plane: input for `spotcal homography`.
     HomographyPairs(PairsArgs),
+    /// Render the LED plate at a pose as a camera sees it, with ground truth.
+    RenderLeds(LedArgs),
+}
+
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+struct LedArgs {
+    /// LED layout file.
+    #[arg(long)]
+    layout: PathBuf,
+    /// EE pose in FF: A,B,PHI (mm, mm, rad).
+    #[arg(long, allow_hyphen_values = true, value_name = "A,B,PHI")]
+    pose: String,
+    /// Camera tilt from the plate normal, degrees.
+    #[arg(long, default_value_t = 20.0)]
+    tilt_deg: f64,
+    /// Read noise, DN.
+    #[arg(long, default_value_t = 1.5)]
+    noise: f64,
+    /// Blur sigma, px.
+    #[arg(long, default_value_t = 0.8)]
+    blur: f64,
+    /// Bit depth of the output: 8 or 16 (16-bit values are the 8-bit ones x 257).
+    #[arg(long, default_value_t = 8)]
+    bit_depth: u32,
+    /// Number of stray bright spots (reflections).
+    #[arg(long, default_value_t = 0)]
+    strays: usize,
+    /// Leave out these LED ids (comma-separated).
+    #[arg(long, default_value = "")]
+    hide: String,
+    /// Seed (ChaCha8).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output image (PNG).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Ground-truth JSON.
+    #[arg(long)]
+    truth: Option<PathBuf>,
+}
+
+fn render_leds(a: &LedArgs) -> Result<(), String> {
+    use spotcal::planar::PlanarPose;
+    use spotcal_tools::led_scene::LedCamera;
+    let layout = io::read_layout(&a.layout).map_err(|e| e.to_string())?;
+    let v: Vec<f64> = a
+        .pose
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("--pose: {x:?} is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    let [pa, pb, pphi] = v[..] else {
+        return Err("--pose: expected A,B,PHI".into());
+    };
+    let pose = PlanarPose::new(pa, pb, pphi).map_err(|e| e.to_string())?;
+    let hidden: Vec<usize> = a
+        .hide
+        .split(',')
+        .filter(|s| !s.is_empty())
+        .map(|id| {
+            layout
+                .index_of(id)
+                .ok_or_else(|| format!("--hide: unknown LED id {id:?}"))
+        })
+        .collect::<Result<_, _>>()?;
+    let mut cam = LedCamera::default();
+    cam.tilt = a.tilt_deg.to_radians();
+    cam.noise = a.noise;
+    cam.blur = a.blur;
+    let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
+    let px = cam.render(&layout, &pose, &hidden, a.strays, &mut rng)?;
+    match a.bit_depth {
+        8 => spotcal::spots::render::to_gray8(&px, cam.width, cam.height)
+            .map_err(|e| e.to_string())?
+            .save(&a.output)
+            .map_err(|e| e.to_string())?,
+        16 => spotcal::spots::render::to_gray16(&px, cam.width, cam.height, 257.0)
+            .map_err(|e| e.to_string())?
+            .save(&a.output)
+            .map_err(|e| e.to_string())?,
+        d => return Err(format!("--bit-depth must be 8 or 16, got {d}")),
+    }
+    if let Some(t) = &a.truth {
+        let g = cam.image_from_ff()?;
+        let leds: Vec<_> = layout
+            .leds()
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !hidden.contains(i))
+            .map(|(_, l)| {
+                let x = pose.apply(&l.position);
+                json!({"id": l.id, "ff": [x.x, x.y]})
+            })
+            .collect();
+        let truth = json!({
+            "pose": [pose.a, pose.b, pose.phi],
+            "image_from_ff": io::matrix3_json(&g),
+            "leds": leds, "seed": a.seed, "tilt_deg": a.tilt_deg,
+            "noise_dn": a.noise, "blur_px": a.blur, "strays": a.strays,
+        });
+        io::write_json(&truth, Some(t)).map_err(|e| e.to_string())?;
+    }
+    Ok(())
 }
 
 #[derive(clap::Args)]
@@ -87,6 +194,7 @@ fn main() -> ExitCode {
     };
     let result = match &cli.command {
         Command::HomographyPairs(a) => homography_pairs(a),
+        Command::RenderLeds(a) => render_leds(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -87,6 +87,43 @@ pub struct Calibration {
     pub ambiguous: bool,
 }
 
+impl Calibration {
+    /// Rebuild a calibration from stored parts (a calibration file); the residuals are
+    /// taken as stored.
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_parts(
+        ff_from_image: Homography,
+        layout: LedLayout,
+        pose: PlanarPose,
+        identified: Vec<String>,
+        rms_mm: f64,
+        rms_px: f64,
+        method: CalibrationMethod,
+        covariance: Option<SMatrix<f64, 8, 8>>,
+        radius_offset: Option<f64>,
+        camera: Option<Camera>,
+    ) -> Result<Self> {
+        for id in &identified {
+            if layout.index_of(id).is_none() {
+                return Err(PlanarError::UnknownId { id: id.clone() });
+            }
+        }
+        Ok(Self {
+            ff_from_image,
+            ambiguous: !layout.symmetries().is_empty(),
+            layout,
+            pose,
+            identified,
+            rms_mm,
+            rms_px,
+            method,
+            covariance,
+            radius_offset,
+            camera,
+        })
+    }
+}
+
 /// Undistort a pixel when a camera is given.
 pub(crate) fn undistort(camera: &Option<Camera>, p: &Point2<f64>) -> Result<Point2<f64>> {
     match camera {

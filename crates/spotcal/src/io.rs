@@ -116,6 +116,159 @@ pub fn spot_json(s: &spotcal_spots::Spot, with_contour: bool) -> Value {
     v
 }
 
+#[derive(Deserialize)]
+struct LayoutFile {
+    radius: f64,
+    leds: Vec<LedEntry>,
+}
+
+#[derive(Deserialize)]
+struct LedEntry {
+    id: String,
+    x: f64,
+    y: f64,
+}
+
+fn field_err(path: &Path, field: &str, reason: impl std::fmt::Display) -> IoError {
+    IoError::Field {
+        path: path.to_owned(),
+        field: field.to_owned(),
+        reason: reason.to_string(),
+    }
+}
+
+fn layout_from(
+    path: &Path,
+    f: LayoutFile,
+    field: &str,
+) -> Result<spotcal_planar::LedLayout, IoError> {
+    let leds = f
+        .leds
+        .into_iter()
+        .map(|l| spotcal_planar::Led {
+            id: l.id,
+            position: Point2::new(l.x, l.y),
+        })
+        .collect();
+    spotcal_planar::LedLayout::new(f.radius, leds).map_err(|e| field_err(path, field, e))
+}
+
+/// Read an LED layout file `{"radius": r, "leds": [{"id", "x", "y"}, ...]}`.
+pub fn read_layout(path: &Path) -> Result<spotcal_planar::LedLayout, IoError> {
+    let f: LayoutFile = read_json(path)?;
+    layout_from(path, f, "leds")
+}
+
+/// A layout as JSON.
+pub fn layout_json(l: &spotcal_planar::LedLayout) -> Value {
+    let leds: Vec<Value> = l
+        .leds()
+        .iter()
+        .map(|x| json!({"id": x.id, "x": x.position.x, "y": x.position.y}))
+        .collect();
+    json!({"radius": l.radius(), "leds": leds})
+}
+
+fn method_name(m: spotcal_planar::CalibrationMethod) -> &'static str {
+    match m {
+        spotcal_planar::CalibrationMethod::ClosedForm => "closed_form",
+        spotcal_planar::CalibrationMethod::CentreMl => "centre_ml",
+        _ => "contours",
+    }
+}
+
+/// The calibration file / `spotcal planar calibrate` output.
+pub fn calibration_json(c: &spotcal_planar::Calibration) -> Value {
+    let mut v = json!({
+        "ff_from_image": matrix3_json(c.ff_from_image.plane_from_image()),
+        "image_from_ff": matrix3_json(c.ff_from_image.image_from_plane()),
+        "layout": layout_json(&c.layout),
+        "pose": [c.pose.a, c.pose.b, c.pose.phi],
+        "identified": c.identified,
+        "rms_mm": c.rms_mm,
+        "rms_px": c.rms_px,
+        "method": method_name(c.method),
+        "ambiguous": c.ambiguous,
+    });
+    if let Some(obj) = v.as_object_mut() {
+        if let Some(cov) = &c.covariance {
+            let rows: Vec<Vec<f64>> = (0..8)
+                .map(|r| (0..8).map(|k| cov[(r, k)]).collect())
+                .collect();
+            obj.insert("covariance".into(), json!(rows));
+        }
+        if let Some(d) = c.radius_offset {
+            obj.insert("contour_offset_px".into(), json!(d));
+        }
+    }
+    v
+}
+
+#[derive(Deserialize)]
+struct CalibrationFile {
+    ff_from_image: [[f64; 3]; 3],
+    layout: LayoutFile,
+    pose: [f64; 3],
+    identified: Vec<String>,
+    #[serde(default)]
+    rms_mm: f64,
+    #[serde(default)]
+    rms_px: f64,
+    #[serde(default)]
+    method: Option<String>,
+    #[serde(default)]
+    covariance: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    contour_offset_px: Option<f64>,
+}
+
+/// Read a calibration file written by `spotcal planar calibrate`.
+pub fn read_calibration(path: &Path) -> Result<spotcal_planar::Calibration, IoError> {
+    let f: CalibrationFile = read_json(path)?;
+    let m = Matrix3::from_fn(|r, c| f.ff_from_image[r][c]);
+    let h =
+        Homography::from_plane_from_image(m).map_err(|e| field_err(path, "ff_from_image", e))?;
+    let layout = layout_from(path, f.layout, "layout")?;
+    let pose = spotcal_planar::PlanarPose::new(f.pose[0], f.pose[1], f.pose[2])
+        .map_err(|e| field_err(path, "pose", e))?;
+    let method = match f.method.as_deref() {
+        None | Some("contours") => spotcal_planar::CalibrationMethod::Contours,
+        Some("centre_ml") => spotcal_planar::CalibrationMethod::CentreMl,
+        Some("closed_form") => spotcal_planar::CalibrationMethod::ClosedForm,
+        Some(other) => {
+            return Err(field_err(
+                path,
+                "method",
+                format!("unknown method {other:?}"),
+            ));
+        }
+    };
+    let covariance = match f.covariance {
+        None => None,
+        Some(rows) => {
+            if rows.len() != 8 || rows.iter().any(|r| r.len() != 8) {
+                return Err(field_err(path, "covariance", "must be 8 x 8"));
+            }
+            Some(spotcal_geometry::nalgebra::SMatrix::<f64, 8, 8>::from_fn(
+                |r, c| rows[r][c],
+            ))
+        }
+    };
+    spotcal_planar::Calibration::from_parts(
+        h,
+        layout,
+        pose,
+        f.identified,
+        f.rms_mm,
+        f.rms_px,
+        method,
+        covariance,
+        f.contour_offset_px,
+        None,
+    )
+    .map_err(|e| field_err(path, "identified", e))
+}
+
 /// Point correspondences of a homography pairs file.
 #[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
@@ -133,8 +286,8 @@ impl Pairs {
     }
 }
 
+// Readers ignore fields they do not know (the contract lets writers add fields).
 #[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
 struct PairsFile {
     pairs: Vec<PairEntry>,
 }

@@ -6,6 +6,7 @@
 
 mod detect;
 mod homography;
+mod planar;
 
 use std::process::ExitCode;
 
@@ -25,6 +26,9 @@ enum Command {
     Detect(detect::Args),
     /// Estimate the image <-> plane homography from point pairs.
     Homography(homography::Args),
+    /// Camera calibration and pose measurement with an LED plate.
+    #[command(subcommand)]
+    Planar(planar::Command),
 }
 
 /// A failure, classified by exit status.
@@ -77,6 +81,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Detect(args) => detect::run(&args),
         Command::Homography(args) => homography::run(&args),
+        Command::Planar(cmd) => planar::run(&cmd),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

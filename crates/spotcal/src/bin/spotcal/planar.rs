@@ -1,0 +1,180 @@
+//! `spotcal planar calibrate | measure` (contract: `../shared/cli-contract.md`).
+
+use std::path::PathBuf;
+
+use clap::{Subcommand, ValueEnum};
+use serde_json::json;
+use spotcal::io;
+use spotcal::planar::{CalibrationConfig, CalibrationMethod, PlanarPose, calibrate, measure};
+use spotcal::spots::{Detector, DetectorConfig, Polarity};
+
+use crate::Failure;
+
+/// Planar pose measurement of the PDTPM with an LED plate (Neumayr et al. 2011).
+#[derive(Subcommand)]
+pub(crate) enum Command {
+    /// Calibrate the camera at the known calibration pose: writes `ff_from_image`.
+    Calibrate(CalibrateArgs),
+    /// Measure EE poses (a, b, phi) with a calibration.
+    Measure(MeasureArgs),
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub(crate) enum PolarityArg {
+    /// Bright LEDs on a dark ground.
+    Bright,
+    /// Dark discs on a bright ground (a printed circle grid).
+    Dark,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub(crate) enum MethodArg {
+    /// The LEDs' contours fitted to the known circles (eqs. 17-21).
+    Contours,
+    /// Maximum likelihood on the blob centres.
+    CentreMl,
+    /// The Harker-O'Leary closed form only.
+    ClosedForm,
+}
+
+/// `A,B,PHI` (mm, mm, rad); may start with a minus sign.
+fn parse_pose(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("{x:?} is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    match v[..] {
+        [a, b, phi] if v.iter().all(|x| x.is_finite()) => Ok([a, b, phi]),
+        _ => Err(format!(
+            "expected A,B,PHI (three finite numbers), got {s:?}"
+        )),
+    }
+}
+
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+pub(crate) struct CalibrateArgs {
+    /// LED layout file.
+    #[arg(long, value_name = "FILE")]
+    layout: PathBuf,
+    /// Calibration pose of the EE in FF: A,B,PHI (mm, mm, rad).
+    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true, value_name = "A,B,PHI")]
+    pose: [f64; 3],
+    /// Image of the LED plate at the calibration pose.
+    image: PathBuf,
+    /// Spot polarity.
+    #[arg(long, value_enum, default_value = "bright")]
+    polarity: PolarityArg,
+    /// Estimator after the closed form.
+    #[arg(long, value_enum, default_value = "contours")]
+    method: MethodArg,
+    /// Also write the calibration JSON here.
+    #[arg(short, long, value_name = "CALIBRATION")]
+    output: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct MeasureArgs {
+    /// Calibration file from `spotcal planar calibrate`.
+    #[arg(long, value_name = "CALIBRATION")]
+    calibration: PathBuf,
+    /// Images to measure.
+    #[arg(required = true, value_name = "IMAGE")]
+    images: Vec<PathBuf>,
+    /// Spot polarity.
+    #[arg(long, value_enum, default_value = "bright")]
+    polarity: PolarityArg,
+    /// Write the JSON here instead of stdout.
+    #[arg(short, long, value_name = "FILE")]
+    output: Option<PathBuf>,
+}
+
+fn detector(p: PolarityArg) -> Result<Detector, Failure> {
+    let polarity = match p {
+        PolarityArg::Bright => Polarity::Bright,
+        PolarityArg::Dark => Polarity::Dark,
+    };
+    Detector::new(DetectorConfig::default().polarity(polarity))
+        .map_err(|e| Failure::Input(e.to_string()))
+}
+
+pub(crate) fn run(cmd: &Command) -> Result<(), Failure> {
+    match cmd {
+        Command::Calibrate(a) => run_calibrate(a),
+        Command::Measure(a) => run_measure(a),
+    }
+}
+
+fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
+    let layout = io::read_layout(&a.layout)?;
+    let pose = PlanarPose::new(a.pose[0], a.pose[1], a.pose[2])
+        .map_err(|e| Failure::Input(format!("--pose: {e}")))?;
+    let frame = io::read_frame(&a.image)?;
+    let spots = detector(a.polarity)?
+        .detect(&frame)
+        .map_err(|e| Failure::Input(format!("{}: {e}", a.image.display())))?;
+    let method = match a.method {
+        MethodArg::Contours => CalibrationMethod::Contours,
+        MethodArg::CentreMl => CalibrationMethod::CentreMl,
+        MethodArg::ClosedForm => CalibrationMethod::ClosedForm,
+    };
+    let cal = calibrate(
+        &spots,
+        &layout,
+        pose,
+        &CalibrationConfig::default().method(method),
+    )
+    .map_err(|e| Failure::Input(format!("{}: {e}", a.image.display())))?;
+    let mut out = io::calibration_json(&cal);
+    if let Some(obj) = out.as_object_mut() {
+        obj.insert("image".into(), json!(a.image.display().to_string()));
+        obj.insert("spots".into(), json!(spots.len()));
+    }
+    if let Some(p) = &a.output {
+        io::write_json(&out, Some(p))?;
+    }
+    io::write_json(&out, None)?;
+    Ok(())
+}
+
+fn run_measure(a: &MeasureArgs) -> Result<(), Failure> {
+    let cal = io::read_calibration(&a.calibration)?;
+    let det = detector(a.polarity)?;
+    let mut poses = Vec::new();
+    let mut measured = 0;
+    let mut last_error = String::new();
+    for path in &a.images {
+        let name = path.display().to_string();
+        let result = io::read_frame(path)
+            .map_err(|e| e.to_string())
+            .and_then(|f| det.detect(&f).map_err(|e| e.to_string()))
+            // The spots' own centre uncertainties are used; 0.01 px where a spot has none.
+            .and_then(|spots| measure(&spots, &cal, 0.01).map_err(|e| e.to_string()));
+        match result {
+            Ok(m) => {
+                measured += 1;
+                let sd = m.std();
+                poses.push(json!({
+                    "image": name, "a": m.pose.a, "b": m.pose.b, "phi": m.pose.phi,
+                    "leds": m.leds, "rms_mm": m.rms_mm,
+                    "std": {"a": sd[0], "b": sd[1], "phi": sd[2]},
+                }));
+            }
+            Err(e) => {
+                last_error = format!("{name}: {e}");
+                poses.push(json!({"image": name, "error": e}));
+            }
+        }
+    }
+    if measured == 0 {
+        return Err(Failure::Input(format!(
+            "no image could be measured ({last_error})"
+        )));
+    }
+    io::write_json(&json!({ "poses": poses }), a.output.as_deref())?;
+    Ok(())
+}

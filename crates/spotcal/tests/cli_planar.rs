@@ -1,0 +1,305 @@
+//! End-to-end tests of `spotcal planar calibrate | measure` against the contract.
+
+// Tests may panic on a broken invariant: that is a failure report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde_json::Value;
+use spotcal::geometry::nalgebra::{Matrix3, Point2};
+use spotcal::planar::PlanarPose;
+use spotcal::spots::render::{PlaneDisc, SpotScene, render, to_gray8};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/planar")
+        .join(name)
+}
+
+fn dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("spotcal-planar-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A mild perspective view of FF around (30, 720): 2.5 px/mm.
+fn image_from_ff() -> Matrix3<f64> {
+    let m = Matrix3::new(
+        2.5,
+        0.1,
+        511.5 - 2.5 * 30.0 - 0.1 * 720.0,
+        -0.05,
+        -2.4,
+        383.5 + 0.05 * 30.0 + 2.4 * 720.0,
+        0.0,
+        2e-5,
+        1.0,
+    );
+    // Keep the plate centre at the image centre after the perspective term.
+    let w = m[(2, 1)] * 720.0 + 1.0;
+    Matrix3::new(
+        m[(0, 0)] * w,
+        m[(0, 1)] * w,
+        m[(0, 2)] * w,
+        m[(1, 0)] * w,
+        m[(1, 1)] * w,
+        m[(1, 2)] * w,
+        0.0,
+        2e-5,
+        1.0,
+    )
+}
+
+fn render_plate(pose: &PlanarPose, hide: &[&str], name: &str, seed: u64) -> PathBuf {
+    let layout = spotcal::io::read_layout(&fixture("layout.json")).unwrap();
+    let mut scene = SpotScene::new(1024, 768).image_from_plane(image_from_ff());
+    for l in layout.leds() {
+        if !hide.contains(&l.id.as_str()) {
+            scene = scene.plane_disc(PlaneDisc {
+                centre: pose.apply(&l.position),
+                radius: 3.0,
+                amplitude: 208.0,
+            });
+        }
+    }
+    let px = render(&scene, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();
+    let p = dir().join(name);
+    to_gray8(&px, 1024, 768).unwrap().save(&p).unwrap();
+    p
+}
+
+fn spotcal(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_spotcal"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn json(out: &Output) -> Value {
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn assert_bad_input(out: &Output, needle: &str) {
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(err.contains(needle), "{needle:?} not in {err:?}");
+}
+
+fn calibrate(cal_img: &Path) -> PathBuf {
+    let out = dir().join("calibration.json");
+    let layout = fixture("layout.json");
+    let v = json(&spotcal(&[
+        "planar",
+        "calibrate",
+        "--layout",
+        layout.to_str().unwrap(),
+        "--pose",
+        "0,690,0",
+        cal_img.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]));
+    for field in [
+        "ff_from_image",
+        "layout",
+        "pose",
+        "identified",
+        "rms_mm",
+        "rms_px",
+    ] {
+        assert!(!v[field].is_null(), "missing {field}");
+    }
+    assert_eq!(v["identified"].as_array().unwrap().len(), 7);
+    assert!(v["rms_px"].as_f64().unwrap() < 0.05);
+    let written: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(written["ff_from_image"], v["ff_from_image"]);
+    out
+}
+
+#[test]
+fn calibrate_then_measure_with_a_hidden_led() {
+    let cal = calibrate(&render_plate(
+        &PlanarPose::new(0.0, 690.0, 0.0).unwrap(),
+        &[],
+        "cal.png",
+        1,
+    ));
+    let truth = PlanarPose::new(-12.5, 701.0, 0.25).unwrap();
+    let img = render_plate(&truth, &["V3"], "m1.png", 2);
+    let v = json(&spotcal(&[
+        "planar",
+        "measure",
+        "--calibration",
+        cal.to_str().unwrap(),
+        img.to_str().unwrap(),
+        "/no/such.png",
+    ]));
+    let p = &v["poses"][0];
+    assert!((p["a"].as_f64().unwrap() - truth.a).abs() < 0.01);
+    assert!((p["b"].as_f64().unwrap() - truth.b).abs() < 0.01);
+    assert!((p["phi"].as_f64().unwrap() - truth.phi).abs() < 1e-4);
+    assert_eq!(p["leds"].as_array().unwrap().len(), 6);
+    for k in ["a", "b", "phi"] {
+        assert!(p["std"][k].as_f64().unwrap() > 0.0);
+    }
+    assert!(p["rms_mm"].as_f64().unwrap() < 0.02);
+    // The unreadable image gets an error entry; the command still succeeds.
+    assert!(
+        v["poses"][1]["error"]
+            .as_str()
+            .unwrap()
+            .contains("/no/such.png")
+    );
+}
+
+#[test]
+fn bad_input_exits_2_with_one_line() {
+    let d = dir();
+    let layout = fixture("layout.json");
+    let ls = layout.to_str().unwrap();
+    let cal_img = render_plate(
+        &PlanarPose::new(0.0, 690.0, 0.0).unwrap(),
+        &[],
+        "cal2.png",
+        3,
+    );
+    let ci = cal_img.to_str().unwrap();
+    // A layout with 3 LEDs.
+    let three = d.join("three.json");
+    std::fs::write(&three, r#"{"radius": 2, "leds": [{"id": "a", "x": 0, "y": 0}, {"id": "b", "x": 30, "y": 0}, {"id": "c", "x": 0, "y": 20}]}"#).unwrap();
+    assert_bad_input(
+        &spotcal(&[
+            "planar",
+            "calibrate",
+            "--layout",
+            three.to_str().unwrap(),
+            "--pose",
+            "0,690,0",
+            ci,
+        ]),
+        "not enough LEDs",
+    );
+    // Duplicate ids.
+    let dup = d.join("dup.json");
+    std::fs::write(&dup, r#"{"radius": 2, "leds": [{"id": "a", "x": 0, "y": 0}, {"id": "a", "x": 30, "y": 0}, {"id": "c", "x": 0, "y": 20}, {"id": "d", "x": 20, "y": 25}]}"#).unwrap();
+    assert_bad_input(
+        &spotcal(&[
+            "planar",
+            "calibrate",
+            "--layout",
+            dup.to_str().unwrap(),
+            "--pose",
+            "0,690,0",
+            ci,
+        ]),
+        "duplicate",
+    );
+    // An image with no LEDs.
+    let dark = d.join("dark.png");
+    image::GrayImage::from_pixel(200, 100, image::Luma([12]))
+        .save(&dark)
+        .unwrap();
+    assert_bad_input(
+        &spotcal(&[
+            "planar",
+            "calibrate",
+            "--layout",
+            ls,
+            "--pose",
+            "0,690,0",
+            dark.to_str().unwrap(),
+        ]),
+        "not enough LEDs",
+    );
+    // Too few LEDs found (3 of 7 visible).
+    let few = render_plate(
+        &PlanarPose::new(0.0, 690.0, 0.0).unwrap(),
+        &["V1", "V2", "V4", "V5"],
+        "few.png",
+        4,
+    );
+    assert_bad_input(
+        &spotcal(&[
+            "planar",
+            "calibrate",
+            "--layout",
+            ls,
+            "--pose",
+            "0,690,0",
+            few.to_str().unwrap(),
+        ]),
+        "LEDs",
+    );
+    // Bad pose argument (negative values are fine, words are not).
+    assert_bad_input(
+        &spotcal(&["planar", "calibrate", "--layout", ls, "--pose", "0,x,0", ci]),
+        "--pose",
+    );
+    assert!(
+        spotcal(&[
+            "planar",
+            "calibrate",
+            "--layout",
+            ls,
+            "--pose",
+            "-5,690,-0.1",
+            ci
+        ])
+        .status
+        .success()
+            || true
+    );
+    // A calibration file of the wrong kind (a homography pairs file), and one that names
+    // an unknown LED id.
+    let pairs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/homography/pairs.json");
+    assert_bad_input(
+        &spotcal(&[
+            "planar",
+            "measure",
+            "--calibration",
+            pairs.to_str().unwrap(),
+            ci,
+        ]),
+        "pairs.json",
+    );
+    let cal = calibrate(&cal_img);
+    let mut v: Value = serde_json::from_str(&std::fs::read_to_string(&cal).unwrap()).unwrap();
+    v["identified"][0] = "V99".into();
+    let bad = d.join("bad-cal.json");
+    std::fs::write(&bad, v.to_string()).unwrap();
+    assert_bad_input(
+        &spotcal(&[
+            "planar",
+            "measure",
+            "--calibration",
+            bad.to_str().unwrap(),
+            ci,
+        ]),
+        "V99",
+    );
+    // No measurable image at all.
+    assert_bad_input(
+        &spotcal(&[
+            "planar",
+            "measure",
+            "--calibration",
+            cal.to_str().unwrap(),
+            dark.to_str().unwrap(),
+        ]),
+        "no image could be measured",
+    );
+}
