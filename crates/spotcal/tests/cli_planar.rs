@@ -249,20 +249,16 @@ fn bad_input_exits_2_with_one_line() {
         &spotcal(&["planar", "calibrate", "--layout", ls, "--pose", "0,x,0", ci]),
         "--pose",
     );
-    assert!(
-        spotcal(&[
-            "planar",
-            "calibrate",
-            "--layout",
-            ls,
-            "--pose",
-            "-5,690,-0.1",
-            ci
-        ])
-        .status
-        .success()
-            || true
-    );
+    let neg = json(&spotcal(&[
+        "planar",
+        "calibrate",
+        "--layout",
+        ls,
+        "--pose",
+        "-5,690,-0.1",
+        ci,
+    ]));
+    assert_eq!(neg["pose"], serde_json::json!([-5.0, 690.0, -0.1]));
     // A calibration file of the wrong kind (a homography pairs file), and one that names
     // an unknown LED id.
     let pairs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/homography/pairs.json");
