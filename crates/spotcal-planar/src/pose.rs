@@ -42,6 +42,11 @@ impl PlanarPose {
 
 /// Wrap an angle into (-pi, pi].
 pub fn wrap(phi: f64) -> f64 {
+    use std::f64::consts::PI;
+    // Angles already in range are returned unchanged (no rounding from rem_euclid).
+    if phi > -PI && phi <= PI {
+        return phi;
+    }
     let tau = std::f64::consts::TAU;
     let mut p = phi.rem_euclid(tau);
     if p > std::f64::consts::PI {
