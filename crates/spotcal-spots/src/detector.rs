@@ -361,7 +361,10 @@ impl Detector {
                 let tx = (spot.bbox[0] / bg.tile).min(bg.cols - 1);
                 let ty = (spot.bbox[1] / bg.tile).min(bg.rows - 1);
                 let sigma = bg.spread[ty * bg.cols + tx].max(bg.noise);
-                if spot.peak - spot.background < k_sigma * sigma {
+                // The peak is the largest of `area` noisy pixels: noise alone lifts it
+                // by about sigma sqrt(2 ln area) above the local mean.
+                let lift = (2.0 * (spot.area.max(1) as f64).ln()).sqrt();
+                if spot.peak - spot.background < (k_sigma + lift) * sigma {
                     continue;
                 }
             }
@@ -625,14 +628,29 @@ fn measure<T: Pixel>(
         }
         centroid = Point2::new(sx / sw, sy / sw);
     }
-    // First-order centroid noise: sigma^2 sum (x - cx)^2 / flux^2.
+    // First-order centroid noise: sigma^2 sum (x - cx)^2 / flux^2; and the intensity
+    // second moments, whose axis ratio tells a round spot from a tilted (elliptical) one.
     let (mut vx, mut vy) = (0.0, 0.0);
+    let (mut mxx, mut mxy, mut myy) = (0.0, 0.0, 0.0);
     for i in 0..ww * wh {
         if grown[i] && !excluded[i] {
-            vx += ((x0 + i % ww) as f64 - centroid.x).powi(2);
-            vy += ((y0 + i / ww) as f64 - centroid.y).powi(2);
+            let (dx, dy) = (
+                (x0 + i % ww) as f64 - centroid.x,
+                (y0 + i / ww) as f64 - centroid.y,
+            );
+            vx += dx * dx;
+            vy += dy * dy;
+            let d = values[i] - local_bg;
+            mxx += d * dx * dx;
+            mxy += d * dx * dy;
+            myy += d * dy * dy;
         }
     }
+    let (tr, det) = (mxx + myy, mxx * myy - mxy * mxy);
+    let disc = (0.25 * tr * tr - det).max(0.0).sqrt();
+    let (l1, l2) = (0.5 * tr + disc, 0.5 * tr - disc);
+    // Axis ratio below 0.98: fit the elliptical model (an LED seen at >= ~11 degrees).
+    let elliptical = !(l1 > 0.0 && l2 > 0.0 && (l2 / l1).sqrt() >= 0.98);
     let centroid_std = [bg.noise * vx.sqrt() / sw, bg.noise * vy.sqrt() / sw];
     let touches_border = c.x0 == 0 || c.y0 == 0 || c.x1 == w - 1 || c.y1 == h - 1;
     let a0 = peak - local_bg;
@@ -681,6 +699,7 @@ fn measure<T: Pixel>(
                 edge_width: 1.0,
             },
             bg.noise,
+            elliptical,
         )
         .filter(plausible)
     } else {

@@ -80,7 +80,8 @@ struct Normal6 {
     ss: f64,
 }
 
-fn accumulate(s: &Samples, th: &Vector6) -> Option<Normal6> {
+/// `np` = 6 fits a circle (the ellipticity stays 0), 8 an ellipse.
+fn accumulate(s: &Samples, th: &Vector6, np: usize) -> Option<Normal6> {
     let (cx, cy, r, a, b, w, e1, e2) = (th[0], th[1], th[2], th[3], th[4], th[5], th[6], th[7]);
     let k2 = 1.0 - e1 * e1 - e2 * e2;
     if !(w > 0.05 && r > 0.0 && k2 > 0.04) {
@@ -109,14 +110,18 @@ fn accumulate(s: &Samples, th: &Vector6) -> Option<Normal6> {
         let de2 = (2.0 * qx * qy * ik + sq * e2 * ik3) * i2r;
         let j = [-g * drx, -g * dry, g, cdf, 1.0, -g * z, -g * de1, -g * de2];
         // Upper triangle only; mirrored below.
-        for r in 0..NP {
-            for c in r..NP {
+        for r in 0..np {
+            for c in r..np {
                 jtj[(r, c)] += j[r] * j[c];
             }
             jtr[r] += j[r] * res;
         }
     }
-    for r in 0..NP {
+    // Unused parameters get a unit diagonal and no gradient: their step is 0.
+    for k in np..NP {
+        jtj[(k, k)] = 1.0;
+    }
+    for r in 0..np {
         for c in 0..r {
             jtj[(r, c)] = jtj[(c, r)];
         }
@@ -126,7 +131,13 @@ fn accumulate(s: &Samples, th: &Vector6) -> Option<Normal6> {
 
 /// Levenberg-Marquardt fit; `None` if it fails or wanders off (then the caller keeps the
 /// centroid).
-pub(crate) fn fit_disc(s: &Samples, start: DiscStart, noise: f64) -> Option<DiscFit> {
+pub(crate) fn fit_disc(
+    s: &Samples,
+    start: DiscStart,
+    noise: f64,
+    elliptical: bool,
+) -> Option<DiscFit> {
+    let np = if elliptical { NP } else { 6 };
     let m = s.v.len();
     if m < 12 {
         return None;
@@ -141,7 +152,7 @@ pub(crate) fn fit_disc(s: &Samples, start: DiscStart, noise: f64) -> Option<Disc
         0.0,
         0.0,
     ]);
-    let mut sys = accumulate(s, &th)?;
+    let mut sys = accumulate(s, &th, np)?;
     let mut mu = 1e-3;
     let mut nu = 2.0;
     let mut converged = false;
@@ -165,7 +176,7 @@ pub(crate) fn fit_disc(s: &Samples, start: DiscStart, noise: f64) -> Option<Disc
             converged = true;
             break;
         }
-        match accumulate(s, &cand) {
+        match accumulate(s, &cand, np) {
             Some(new) if new.ss < sys.ss => {
                 let gain = sys.ss - new.ss;
                 // 1e-5 px is a few thousandths of the centre's standard deviation even
@@ -259,7 +270,7 @@ mod tests {
         for (i, v) in s.v.iter_mut().enumerate() {
             *v += 1e-6 * ((i % 3) as f64 - 1.0);
         }
-        let f = fit_disc(&s, start, 1e-6).unwrap();
+        let f = fit_disc(&s, start, 1e-6, false).unwrap();
         assert!((f.centre - c).norm() < 1e-6, "{:?}", f.centre);
         assert!((f.radius - r).abs() < 1e-6 && (f.edge_width - w).abs() < 1e-6);
     }
