@@ -106,8 +106,14 @@ fn accumulate(s: &Samples, th: &Vector6, np: usize) -> Option<Normal6> {
         // d rho / d(cx, cy, e1, e2).
         let drx = -((1.0 + e1) * qx + e2 * qy) * ik / rho;
         let dry = -(e2 * qx + (1.0 - e1) * qy) * ik / rho;
-        let de1 = ((qx * qx - qy * qy) * ik + sq * e1 * ik3) * i2r;
-        let de2 = (2.0 * qx * qy * ik + sq * e2 * ik3) * i2r;
+        let (de1, de2) = if np == NP {
+            (
+                ((qx * qx - qy * qy) * ik + sq * e1 * ik3) * i2r,
+                (2.0 * qx * qy * ik + sq * e2 * ik3) * i2r,
+            )
+        } else {
+            (0.0, 0.0)
+        };
         let j = [-g * drx, -g * dry, g, cdf, 1.0, -g * z, -g * de1, -g * de2];
         // Upper triangle only; mirrored below.
         for r in 0..np {
