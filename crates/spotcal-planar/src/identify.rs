@@ -133,8 +133,8 @@ pub fn in_image(
         idx.truncate(24);
     }
     let spacing = layout.min_spacing();
-    // Score: most matches, then the smallest sum of squared distances.
-    let mut best: Option<(usize, f64, Vec<Match>)> = None;
+    // Seeds: the best few affine hypotheses by (matches, -sum of squared distances).
+    let mut candidates: Vec<(usize, f64, Vec<Match>)> = Vec::new();
     // Hypothesis triples: all of them for small sets; for large ones (circle grids),
     // triples of near neighbours only, which any view keeps near each other.
     // The LED side needs every order of each triple; the spot side one order.
@@ -178,22 +178,77 @@ pub fn in_image(
                 .collect();
             let tol = 0.3 * spacing * s0.min(s1);
             let (mt, ss) = match_predictions(&pred, spots, tol);
-            let better = best
-                .as_ref()
-                .is_none_or(|(bk, bss, _)| (mt.len(), -ss) > (*bk, -*bss));
-            if mt.len() >= 3 && better {
-                best = Some((mt.len(), ss, mt));
+            if mt.len() >= 3 {
+                keep_best(&mut candidates, mt, ss);
             }
         }
     }
-    let Some((_, _, mut matches)) = best else {
+    if candidates.is_empty() {
+        return Err(PlanarError::Identification {
+            reason: "no three spots form a view of the layout".into(),
+        });
+    }
+    // An affine seed is only locally right; on a periodic layout (a circle grid) a seed
+    // shifted by one pitch can explain almost as many spots near the seed. So every
+    // kept seed is refined by homographies, and the final match sets are compared.
+    let mut best: Option<(Vec<Match>, f64)> = None;
+    for (_, _, seed) in candidates {
+        let (m, r) = refine_with_homography(seed, spots, &ee);
+        if best
+            .as_ref()
+            .is_none_or(|(bm, br)| (m.len(), -r) > (bm.len(), -*br))
+        {
+            best = Some((m, r));
+        }
+    }
+    let Some((matches, rms)) = best else {
         return Err(PlanarError::Identification {
             reason: "no three spots form a view of the layout".into(),
         });
     };
-    // Refine with a homography until the matches are stable.
+    if matches.len() < min_matches {
+        return Err(PlanarError::NotEnoughLeds {
+            needed: min_matches,
+            got: matches.len(),
+        });
+    }
+    // A symmetric layout admits other assignments that fit equally well.
+    let ambiguous = !layout.symmetries().is_empty();
+    Ok(Identification {
+        matches,
+        rms,
+        ambiguous,
+    })
+}
+
+/// Keep the `SEEDS` best distinct match sets by (count, -ss).
+const SEEDS: usize = 32;
+fn keep_best(c: &mut Vec<(usize, f64, Vec<Match>)>, m: Vec<Match>, ss: f64) {
+    let key = (m.len(), -ss);
+    if c.len() == SEEDS && c.last().is_some_and(|w| (w.0, -w.1) >= key) {
+        return;
+    }
+    if c.iter().any(|x| x.2 == m) {
+        return;
+    }
+    c.push((m.len(), ss, m));
+    c.sort_by(|a, b| {
+        (b.0, -b.1)
+            .partial_cmp(&(a.0, -a.1))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    c.truncate(SEEDS);
+}
+
+/// Re-predict every LED with a homography fitted to the current matches, re-match, and
+/// repeat until the set is stable; returns the matches and their RMS distance, px.
+fn refine_with_homography(
+    mut matches: Vec<Match>,
+    spots: &[Point2<f64>],
+    ee: &[Point2<f64>],
+) -> (Vec<Match>, f64) {
     let mut rms = f64::INFINITY;
-    for _ in 0..6 {
+    for _ in 0..30 {
         if matches.len() < 4 {
             break;
         }
@@ -217,19 +272,7 @@ pub fn in_image(
         }
         matches = next;
     }
-    if matches.len() < min_matches {
-        return Err(PlanarError::NotEnoughLeds {
-            needed: min_matches,
-            got: matches.len(),
-        });
-    }
-    // A symmetric layout admits other assignments that fit equally well.
-    let ambiguous = !layout.symmetries().is_empty();
-    Ok(Identification {
-        matches,
-        rms,
-        ambiguous,
-    })
+    (matches, rms)
 }
 
 /// Identify LEDs among spots already mapped to the plane (mm), under an unknown rigid

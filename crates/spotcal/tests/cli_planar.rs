@@ -9,7 +9,7 @@ use std::process::{Command, Output};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
-use spotcal::geometry::nalgebra::{Matrix3, Point2};
+use spotcal::geometry::nalgebra::Matrix3;
 use spotcal::planar::PlanarPose;
 use spotcal::spots::render::{PlaneDisc, SpotScene, render, to_gray8};
 

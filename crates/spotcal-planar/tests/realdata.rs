@@ -1,0 +1,161 @@
+//! Real images from `../shared/realdata/` (read in place; skipped with a printed reason
+//! when absent): the visp 6 x 6 circle grid (34 mm pitch) and smocap's 4-LED marker.
+
+// Tests may panic on a broken invariant: that is a failure report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::PathBuf;
+
+use nalgebra::Point2;
+use spotcal_geometry::homography::{self, MlConfig};
+use spotcal_planar::{Led, LedLayout, identify};
+use spotcal_spots::{Detector, DetectorConfig, Frame, Polarity};
+
+fn realdata(rel: &str) -> Option<PathBuf> {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/realdata")
+        .join(rel);
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!("skipped: {} not found", p.display());
+        None
+    }
+}
+
+fn grid() -> LedLayout {
+    let leds = (0..36)
+        .map(|i| Led {
+            id: format!("c{}{}", i / 6, i % 6),
+            position: Point2::new(34.0 * (i % 6) as f64, 34.0 * (i / 6) as f64),
+        })
+        .collect();
+    LedLayout::new(8.0, leds).unwrap()
+}
+
+#[test]
+fn visp_circle_grid_homography_residuals() {
+    for k in 1..=5 {
+        let Some(path) = realdata(&format!("visp-circles/circles-0{k}.jpg")) else {
+            return;
+        };
+        let frame = Frame::decode(&std::fs::read(&path).unwrap()).unwrap();
+        let spots = Detector::new(
+            DetectorConfig::default()
+                .polarity(Polarity::Dark)
+                .min_area(100),
+        )
+        .unwrap()
+        .detect(&frame)
+        .unwrap();
+        let centres: Vec<Point2<f64>> = spots.iter().map(|s| s.centre).collect();
+        let layout = grid();
+        let id = identify::in_image(&centres, &layout, 24).unwrap();
+        assert!(id.ambiguous, "the grid is symmetric");
+        let img: Vec<_> = id.matches.iter().map(|m| centres[m.spot]).collect();
+        let pl: Vec<_> = id
+            .matches
+            .iter()
+            .map(|m| layout.leds()[m.led].position)
+            .collect();
+        let h = homography::harker(&img, &pl).unwrap();
+        let ml = homography::refine_ml(&h, &img, &pl, &MlConfig::default()).unwrap();
+        let rms_mm = (img
+            .iter()
+            .zip(&pl)
+            .map(|(p, q)| (ml.homography.to_plane(p).unwrap() - q).norm_squared())
+            .sum::<f64>()
+            / img.len() as f64)
+            .sqrt();
+        eprintln!(
+            "circles-0{k}: {} of 36 circles identified, homography RMS {:.3} px, {:.3} mm",
+            id.matches.len(),
+            ml.rms_px,
+            rms_mm
+        );
+        // OpenCV's findCirclesGrid centres leave 0.24-0.35 px (README cross-check).
+        assert!(ml.rms_px < 0.6, "circles-0{k}: {} px", ml.rms_px);
+        assert!(
+            id.matches.len() >= 28,
+            "circles-0{k}: {} identified",
+            id.matches.len()
+        );
+    }
+}
+
+#[test]
+fn smocap_marker_m0_is_identified() {
+    let Some(path) = realdata("smocap/image_10.png") else {
+        return;
+    };
+    let frame = Frame::decode(&std::fs::read(&path).unwrap()).unwrap();
+    let spots = Detector::new(DetectorConfig::default())
+        .unwrap()
+        .detect(&frame)
+        .unwrap();
+    let centres: Vec<Point2<f64>> = spots.iter().map(|s| s.centre).collect();
+    // smocap's m0: (0, 0), (0, 45), (0, -45), (40, 0) mm: mirror-symmetric about y = 0.
+    let p = [(0.0, 0.0), (0.0, 45.0), (0.0, -45.0), (40.0, 0.0)];
+    let layout = LedLayout::new(
+        3.0,
+        p.iter()
+            .enumerate()
+            .map(|(i, &(x, y))| Led {
+                id: format!("m{i}"),
+                position: Point2::new(x, y),
+            })
+            .collect(),
+    )
+    .unwrap();
+    let id = identify::in_image(&centres, &layout, 4).unwrap();
+    assert_eq!(id.matches.len(), 4);
+    assert!(id.ambiguous, "m0 is mirror-symmetric");
+    // The centre LED (0, 0) is unique under the symmetry: the spot near (807.9, 729.0)
+    // (README cross-check), between the other three.
+    let centre_spot = id.matches.iter().find(|m| m.led == 0).unwrap().spot;
+    assert!(
+        (centres[centre_spot] - Point2::new(807.9, 729.0)).norm() < 1.0,
+        "{:?}",
+        centres[centre_spot]
+    );
+    // Three of m0's LEDs are collinear, so m0 defines no homography (calibrate() says
+    // so); the ceiling camera looks straight down, so the residual is that of a 2-D
+    // similarity (rotation, scale, translation) from the layout to the spots.
+    let img: Vec<_> = id.matches.iter().map(|m| centres[m.spot]).collect();
+    let pl: Vec<_> = id
+        .matches
+        .iter()
+        .map(|m| layout.leds()[m.led].position)
+        .collect();
+    let (ci, cp) = (mean(&img), mean(&pl));
+    let si: f64 = img.iter().map(|p| (p - ci).norm_squared()).sum();
+    let sp: f64 = pl.iter().map(|p| (p - cp).norm_squared()).sum();
+    let scale = (si / sp).sqrt();
+    let moved: Vec<_> = img.iter().map(|p| Point2::from(p - ci)).collect();
+    // The image's y axis points down: the view may be mirrored, so fit both hands.
+    let fit = [1.0, -1.0]
+        .iter()
+        .map(|hand| {
+            let scaled: Vec<_> = pl
+                .iter()
+                .map(|p| Point2::new((p.x - cp.x) * scale, hand * (p.y - cp.y) * scale))
+                .collect();
+            spotcal_geometry::rigid::fit_rigid_2d(&scaled, &moved, None).unwrap()
+        })
+        .min_by(|a, b| a.rms.total_cmp(&b.rms))
+        .unwrap();
+    eprintln!(
+        "smocap m0: identified, {scale:.3} px/mm, similarity residual {:.2} px RMS",
+        fit.rms
+    );
+    assert!(fit.rms < 1.0, "residual {} px", fit.rms);
+    assert!(scale > 0.5 && scale < 3.0);
+}
+
+fn mean(p: &[Point2<f64>]) -> Point2<f64> {
+    Point2::from(
+        p.iter()
+            .fold(nalgebra::Vector2::zeros(), |a, q| a + q.coords)
+            / p.len() as f64,
+    )
+}
