@@ -10,4 +10,5 @@
 //! `a_from_b`.
 
 pub mod led_scene;
+pub mod planar_study;
 pub mod plane_scene;

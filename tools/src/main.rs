@@ -24,6 +24,46 @@ enum Command {
     HomographyPairs(PairsArgs),
     /// Render the LED plate at a pose as a camera sees it, with ground truth.
     RenderLeds(LedArgs),
+    /// Neumayr et al. 2011 tables 1-3 on renders: CSV and SVG into --out.
+    StudyPlanar(StudyArgs),
+}
+
+#[derive(clap::Args)]
+struct StudyArgs {
+    /// Repetitions per table.
+    #[arg(long, default_value_t = 50)]
+    trials: usize,
+    /// Seed (ChaCha8).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn study_planar(a: &StudyArgs) -> Result<(), String> {
+    use spotcal_tools::planar_study;
+    let rows = planar_study::run(a.seed, a.trials)?;
+    planar_study::write(&rows, &a.out)?;
+    for r in &rows {
+        let s = &r.stats;
+        println!(
+            "table {} {:>9}: a mean {:.4} max {:.4} std {:.4} mm | b mean {:.4} max {:.4} std {:.4} mm | phi mean {:.2e} max {:.2e} std {:.2e} rad",
+            r.table,
+            r.method,
+            s.a.mean,
+            s.a.max,
+            s.a.std,
+            s.b.mean,
+            s.b.max,
+            s.b.std,
+            s.phi.mean,
+            s.phi.max,
+            s.phi.std
+        );
+    }
+    eprintln!("study: wrote {}", a.out.display());
+    Ok(())
 }
 
 #[derive(clap::Args)]
@@ -195,6 +235,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::HomographyPairs(a) => homography_pairs(a),
         Command::RenderLeds(a) => render_leds(a),
+        Command::StudyPlanar(a) => study_planar(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
