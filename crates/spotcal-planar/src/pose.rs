@@ -67,10 +67,11 @@ pub struct PoseFit {
     pub rms_mm: f64,
 }
 
-/// Least-squares planar pose from EE points and their measured FF positions (2-D
-/// Procrustes), with the covariance propagated from the 2n x 2n covariance `cov_ff` of
-/// the FF points (x0, y0, x1, y1, ...): `Cov = A Sigma A^T`, `A = (J^T J)^-1 J^T`,
-/// `J_j = [I, R'(phi) x_j]`. Needs at least 2 distinct points.
+/// Weighted least-squares planar pose from EE points and their measured FF positions
+/// (2-D Procrustes, each point weighted by the inverse of its variance from the diagonal
+/// blocks of `cov_ff`), with the covariance propagated from the 2n x 2n covariance
+/// `cov_ff` of the FF points (x0, y0, x1, y1, ...): `Cov = A Sigma A^T`,
+/// `A = (J^T W J)^-1 J^T W`, `J_j = [I, R'(phi) x_j]`. Needs at least 2 distinct points.
 pub fn fit_pose(ee: &[Point2<f64>], ff: &[Point2<f64>], cov_ff: &DMatrix<f64>) -> Result<PoseFit> {
     let n = ee.len();
     if n < 2 || ff.len() != n {
@@ -90,7 +91,26 @@ pub fn fit_pose(ee: &[Point2<f64>], ff: &[Point2<f64>], cov_ff: &DMatrix<f64>) -
             ),
         });
     }
-    let fit = fit_rigid_2d(ee, ff, None)?;
+    // Weights: each LED by the inverse of its own FF variance (the diagonal blocks of
+    // cov_ff), so that a poorly measured LED counts less. With all-zero covariance the
+    // fit is unweighted.
+    let w: Vec<f64> = (0..n)
+        .map(|k| {
+            let v = 0.5 * (cov_ff[(2 * k, 2 * k)] + cov_ff[(2 * k + 1, 2 * k + 1)]);
+            if v > 0.0 && v.is_finite() {
+                1.0 / v
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let weights = if w.iter().all(|x| *x > 0.0) {
+        let m = w.iter().cloned().fold(0.0, f64::max);
+        w.iter().map(|x| x / m).collect::<Vec<_>>()
+    } else {
+        vec![1.0; n]
+    };
+    let fit = fit_rigid_2d(ee, ff, Some(&weights))?;
     let iso = fit.dst_from_src;
     let pose = PlanarPose::new(iso.translation.x, iso.translation.y, iso.rotation.angle())?;
     let (s, c) = pose.phi.sin_cos();
@@ -103,11 +123,18 @@ pub fn fit_pose(ee: &[Point2<f64>], ff: &[Point2<f64>], cov_ff: &DMatrix<f64>) -
         j[(2 * k, 2)] = d.x;
         j[(2 * k + 1, 2)] = d.y;
     }
-    let jtj = j.transpose() * &j;
+    let wd = DMatrix::from_fn(
+        2 * n,
+        2 * n,
+        |r, c| if r == c { weights[r / 2] } else { 0.0 },
+    );
+    let jtw = j.transpose() * &wd;
+    let jtj = &jtw * &j;
     let inv = jtj.try_inverse().ok_or_else(|| PlanarError::Degenerate {
         reason: "the pose is not determined by the LEDs used (coincident points?)".into(),
     })?;
-    let a = &inv * j.transpose();
+    // Weighted least squares: d pose = (J^T W J)^-1 J^T W d X.
+    let a = &inv * jtw;
     let cov = &a * cov_ff * a.transpose();
     let covariance = Matrix3::from_fn(|r, c| cov[(r, c)]);
     Ok(PoseFit {

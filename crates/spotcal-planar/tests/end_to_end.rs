@@ -19,6 +19,22 @@ use spotcal_spots::{Detector, DetectorConfig, FrameView};
 const W: u32 = 1024;
 const H: u32 = 768;
 
+/// Camera tilt (degrees) and LED radius (mm) of a scene. The default scene is 20 deg, 3 mm.
+#[derive(Clone, Copy)]
+struct Setup {
+    tilt_deg: f64,
+    radius: f64,
+}
+
+const DEFAULT: Setup = Setup {
+    tilt_deg: 20.0,
+    radius: 3.0,
+};
+
+thread_local! {
+    static SETUP: std::cell::Cell<Setup> = const { std::cell::Cell::new(DEFAULT) };
+}
+
 fn layout() -> LedLayout {
     let p = [
         (0.0, 0.0),
@@ -30,7 +46,7 @@ fn layout() -> LedLayout {
         (-25.0, 55.0),
     ];
     LedLayout::new(
-        3.0,
+        SETUP.with(|c| c.get()).radius,
         p.iter()
             .enumerate()
             .map(|(i, &(x, y))| Led {
@@ -46,7 +62,8 @@ fn layout() -> LedLayout {
 /// (2.56 px/mm at the plate: a ~400 mm field across 1024 px).
 fn image_from_ff() -> Matrix3<f64> {
     let k = Intrinsics::new(2048.0, 2048.0, 0.0, 511.5, 383.5).unwrap();
-    let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 20f64.to_radians())
+    let tilt = SETUP.with(|c| c.get()).tilt_deg;
+    let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), tilt.to_radians())
         * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3);
     // FF origin near the plate (plate around (0, 690) mm): look at (30, 720).
     let look = rot * Vector3::new(30.0, 720.0, 0.0);
@@ -77,7 +94,7 @@ fn frame(
         }
         scene = scene.plane_disc(PlaneDisc {
             centre: pose.apply(&l.position),
-            radius: 3.0,
+            radius: lay.radius(),
             amplitude: 208.0,
         });
     }
@@ -104,6 +121,28 @@ fn detect(img: &[u8]) -> Vec<spotcal_spots::Spot> {
 
 #[test]
 fn calibrate_then_measure_at_the_papers_scale() {
+    // Tilts of 10-30 degrees and LED radii of 2-4 mm (issue 4's range).
+    for setup in [
+        Setup {
+            tilt_deg: 10.0,
+            radius: 2.0,
+        },
+        DEFAULT,
+        Setup {
+            tilt_deg: 30.0,
+            radius: 4.0,
+        },
+    ] {
+        SETUP.with(|c| c.set(setup));
+        eprintln!(
+            "tilt {} deg, LED radius {} mm:",
+            setup.tilt_deg, setup.radius
+        );
+        calibrate_then_measure();
+    }
+}
+
+fn calibrate_then_measure() {
     let mut rng = ChaCha8Rng::seed_from_u64(2011);
     let cal_pose = PlanarPose::new(0.0, 690.0, 0.0).unwrap();
     let cal_spots = detect(&frame(&cal_pose, None, &[], &mut rng));

@@ -129,6 +129,11 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
         &CalibrationConfig::default().method(method),
     )
     .map_err(|e| Failure::Input(format!("{}: {e}", a.image.display())))?;
+    if !layout.symmetries().is_empty() {
+        eprintln!(
+            "spotcal: warning: the layout is symmetric; LED ids hold only up to its symmetry"
+        );
+    }
     let mut out = io::calibration_json(&cal);
     if let Some(obj) = out.as_object_mut() {
         obj.insert("image".into(), json!(a.image.display().to_string()));
