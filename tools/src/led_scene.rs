@@ -3,7 +3,7 @@
 //! rendered by `spotcal_spots::render`).
 
 use rand::{Rng, RngExt};
-use spotcal::geometry::camera::Intrinsics;
+use spotcal::geometry::camera::{Camera, Distortion, Intrinsics};
 use spotcal::geometry::nalgebra::{
     Isometry3, Matrix3, Point2, Translation3, UnitQuaternion, Vector3,
 };
@@ -34,6 +34,8 @@ pub struct LedCamera {
     pub amplitude: f64,
     /// Background, DN (default 12).
     pub background: f64,
+    /// Lens distortion, OpenCV order (default none).
+    pub distortion: Distortion,
 }
 
 impl Default for LedCamera {
@@ -49,13 +51,15 @@ impl Default for LedCamera {
             noise: 1.5,
             amplitude: 208.0,
             background: 12.0,
+            distortion: Distortion::none(),
         }
     }
 }
 
 impl LedCamera {
-    /// `image_from_ff` of this camera (FF is the plane z = 0).
-    pub fn image_from_ff(&self) -> Result<Matrix3<f64>, String> {
+    /// The camera model (intrinsics with the principal point at the image centre, and
+    /// the distortion).
+    pub fn camera(&self) -> Result<Camera, String> {
         let k = Intrinsics::new(
             self.focal,
             self.focal,
@@ -64,6 +68,13 @@ impl LedCamera {
             (self.height as f64 - 1.0) / 2.0,
         )
         .map_err(|e| e.to_string())?;
+        Ok(Camera::new(k, self.distortion).with_image_size(self.width, self.height))
+    }
+
+    /// `image_from_ff` of this camera (FF is the plane z = 0), to ideal (undistorted)
+    /// pixels.
+    pub fn image_from_ff(&self) -> Result<Matrix3<f64>, String> {
+        let k = self.camera()?.intrinsics;
         let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), self.tilt);
         let look = rot * Vector3::new(self.look_at.x, self.look_at.y, 0.0);
         let cam = Isometry3::from_parts(
@@ -94,6 +105,9 @@ impl LedCamera {
             .blur_sigma(self.blur)
             .noise_sigma(self.noise)
             .background(self.background);
+        if !self.distortion.is_none() {
+            scene = scene.lens(self.camera()?);
+        }
         for (i, l) in layout.leds().iter().enumerate() {
             if !hidden.contains(&i) {
                 scene = scene.plane_disc(PlaneDisc {

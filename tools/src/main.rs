@@ -90,6 +90,12 @@ struct LedArgs {
     /// Number of stray bright spots (reflections).
     #[arg(long, default_value_t = 0)]
     strays: usize,
+    /// Lens distortion k1,k2,p1,p2[,k3] (OpenCV order); none by default.
+    #[arg(long, allow_hyphen_values = true, value_name = "K1,K2,P1,P2[,K3]")]
+    distortion: Option<String>,
+    /// Also write the camera's intrinsics file (spotcal JSON) here.
+    #[arg(long)]
+    intrinsics: Option<PathBuf>,
     /// Leave out these LED ids (comma-separated).
     #[arg(long, default_value = "")]
     hide: String,
@@ -135,6 +141,21 @@ fn render_leds(a: &LedArgs) -> Result<(), String> {
     cam.tilt = a.tilt_deg.to_radians();
     cam.noise = a.noise;
     cam.blur = a.blur;
+    if let Some(d) = &a.distortion {
+        let c: Vec<f64> = d
+            .split(',')
+            .map(|x| {
+                x.trim()
+                    .parse::<f64>()
+                    .map_err(|_| format!("--distortion: {x:?} is not a number"))
+            })
+            .collect::<Result<_, _>>()?;
+        cam.distortion = spotcal::geometry::camera::Distortion::from_opencv(&c)
+            .map_err(|e| format!("--distortion: {e}"))?;
+    }
+    if let Some(p) = &a.intrinsics {
+        io::write_json(&io::intrinsics_json(&cam.camera()?), Some(p)).map_err(|e| e.to_string())?;
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
     let px = cam.render(&layout, &pose, &hidden, a.strays, &mut rng)?;
     match a.bit_depth {

@@ -200,6 +200,9 @@ pub fn calibration_json(c: &spotcal_planar::Calibration) -> Value {
         if let Some(d) = c.radius_offset {
             obj.insert("contour_offset_px".into(), json!(d));
         }
+        if let Some(cam) = &c.camera {
+            obj.insert("intrinsics".into(), intrinsics_json(cam));
+        }
     }
     v
 }
@@ -220,6 +223,8 @@ struct CalibrationFile {
     covariance: Option<Vec<Vec<f64>>>,
     #[serde(default)]
     contour_offset_px: Option<f64>,
+    #[serde(default)]
+    intrinsics: Option<IntrinsicsFile>,
 }
 
 /// Read a calibration file written by `spotcal planar calibrate`.
@@ -264,9 +269,55 @@ pub fn read_calibration(path: &Path) -> Result<spotcal_planar::Calibration, IoEr
         method,
         covariance,
         f.contour_offset_px,
-        None,
+        match f.intrinsics {
+            None => None,
+            Some(i) => {
+                let m = Matrix3::from_fn(|r, c| i.camera_matrix[r][c]);
+                let k = spotcal_geometry::camera::Intrinsics::from_matrix(&m)
+                    .map_err(|e| field_err(path, "intrinsics.camera_matrix", e))?;
+                let d = spotcal_geometry::camera::Distortion::from_opencv(&i.dist_coeffs)
+                    .map_err(|e| field_err(path, "intrinsics.dist_coeffs", e))?;
+                Some(spotcal_geometry::camera::Camera::new(k, d))
+            }
+        },
     )
     .map_err(|e| field_err(path, "identified", e))
+}
+
+#[derive(Deserialize)]
+struct IntrinsicsFile {
+    image_size: Option<[u32; 2]>,
+    camera_matrix: [[f64; 3]; 3],
+    dist_coeffs: Vec<f64>,
+}
+
+/// Read a camera intrinsics file in spotcal's own JSON
+/// (`{"image_size", "camera_matrix", "dist_coeffs"}`; the contract's OpenCV and ROS
+/// variants are not read yet).
+pub fn read_intrinsics(path: &Path) -> Result<spotcal_geometry::camera::Camera, IoError> {
+    let f: IntrinsicsFile = read_json(path)?;
+    let m = Matrix3::from_fn(|r, c| f.camera_matrix[r][c]);
+    let k = spotcal_geometry::camera::Intrinsics::from_matrix(&m)
+        .map_err(|e| field_err(path, "camera_matrix", e))?;
+    let d = spotcal_geometry::camera::Distortion::from_opencv(&f.dist_coeffs)
+        .map_err(|e| field_err(path, "dist_coeffs", e))?;
+    let cam = spotcal_geometry::camera::Camera::new(k, d);
+    Ok(match f.image_size {
+        Some([w, h]) => cam.with_image_size(w, h),
+        None => cam,
+    })
+}
+
+/// A camera as spotcal's intrinsics JSON.
+pub fn intrinsics_json(c: &spotcal_geometry::camera::Camera) -> Value {
+    let mut v = json!({
+        "camera_matrix": matrix3_json(&c.intrinsics.matrix()),
+        "dist_coeffs": c.distortion.to_opencv(),
+    });
+    if let (Some(obj), Some(size)) = (v.as_object_mut(), c.image_size) {
+        obj.insert("image_size".into(), json!(size));
+    }
+    v
 }
 
 /// Point correspondences of a homography pairs file.

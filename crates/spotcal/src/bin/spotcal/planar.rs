@@ -72,6 +72,10 @@ pub(crate) struct CalibrateArgs {
     /// Estimator after the closed form.
     #[arg(long, value_enum, default_value = "contours")]
     method: MethodArg,
+    /// Known intrinsics and distortion (spotcal JSON): centres and contours are
+    /// undistorted before the homography.
+    #[arg(long, value_name = "FILE")]
+    intrinsics: Option<PathBuf>,
     /// Also write the calibration JSON here.
     #[arg(short, long, value_name = "CALIBRATION")]
     output: Option<PathBuf>,
@@ -122,13 +126,12 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
         MethodArg::CentreMl => CalibrationMethod::CentreMl,
         MethodArg::ClosedForm => CalibrationMethod::ClosedForm,
     };
-    let cal = calibrate(
-        &spots,
-        &layout,
-        pose,
-        &CalibrationConfig::default().method(method),
-    )
-    .map_err(|e| Failure::Input(format!("{}: {e}", a.image.display())))?;
+    let mut cfg = CalibrationConfig::default().method(method);
+    if let Some(p) = &a.intrinsics {
+        cfg = cfg.camera(io::read_intrinsics(p)?);
+    }
+    let cal = calibrate(&spots, &layout, pose, &cfg)
+        .map_err(|e| Failure::Input(format!("{}: {e}", a.image.display())))?;
     if !layout.symmetries().is_empty() {
         eprintln!(
             "spotcal: warning: the layout is symmetric; LED ids hold only up to its symmetry"
