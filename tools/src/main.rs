@@ -78,6 +78,20 @@ struct LedArgs {
     /// Camera tilt from the plate normal, degrees.
     #[arg(long, default_value_t = 20.0)]
     tilt_deg: f64,
+    /// Focal length, px (the principal point is the image centre).
+    #[arg(long, default_value_t = 2048.0)]
+    focal: f64,
+    /// Distance from the camera to the FF point at the image centre, mm.
+    #[arg(long, default_value_t = 800.0)]
+    distance: f64,
+    /// The FF point at the image centre: X,Y (mm).
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        default_value = "30,720",
+        value_name = "X,Y"
+    )]
+    look_at: String,
     /// Read noise, DN.
     #[arg(long, default_value_t = 1.5)]
     noise: f64,
@@ -139,6 +153,24 @@ fn render_leds(a: &LedArgs) -> Result<(), String> {
         .collect::<Result<_, _>>()?;
     let mut cam = LedCamera::default();
     cam.tilt = a.tilt_deg.to_radians();
+    cam.focal = a.focal;
+    cam.distance = a.distance;
+    let look: Vec<f64> = a
+        .look_at
+        .split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("--look-at: {x:?} is not a number"))
+        })
+        .collect::<Result<_, _>>()?;
+    let [lx, ly] = look[..] else {
+        return Err("--look-at: expected X,Y".into());
+    };
+    cam.look_at = spotcal::geometry::nalgebra::Point2::new(lx, ly);
+    if !(a.distance > 0.0 && a.focal > 0.0) {
+        return Err("--distance and --focal must be positive".into());
+    }
     cam.noise = a.noise;
     cam.blur = a.blur;
     if let Some(d) = &a.distortion {
