@@ -11,56 +11,21 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::{Isometry3, Matrix3, Point2, Translation3, UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use spotcal_geometry::camera::Intrinsics;
-use spotcal_planar::{CalibrationConfig, Led, LedLayout, PlanarPose, calibrate, measure};
+use spotcal_planar::{CalibrationConfig, LedLayout, PlanarPose, calibrate, measure};
 use spotcal_spots::render::{PlaneDisc, SpotScene, render};
 use spotcal_spots::{Detector, DetectorConfig, FrameView};
 
-fn layout() -> LedLayout {
-    let p = [
-        (0.0, 0.0),
-        (60.0, 0.0),
-        (0.0, 45.0),
-        (35.0, 70.0),
-        (75.0, 40.0),
-        (20.0, 22.0),
-        (-25.0, 55.0),
-    ];
-    LedLayout::new(
-        3.0,
-        p.iter()
-            .enumerate()
-            .map(|(i, &(x, y))| Led {
-                id: format!("V{}", i + 1),
-                position: Point2::new(x, y),
-            })
-            .collect(),
-    )
-    .unwrap()
-}
+#[path = "../tests/common/mod.rs"]
+mod common;
 
-fn image_from_ff() -> Matrix3<f64> {
-    let k = Intrinsics::new(2048.0, 2048.0, 0.0, 511.5, 383.5).unwrap();
-    let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 20f64.to_radians());
-    let look = rot * Vector3::new(30.0, 720.0, 0.0);
-    let cam = Isometry3::from_parts(
-        Translation3::from(Vector3::new(0.0, 0.0, 800.0) - look),
-        rot,
-    );
-    let r = cam.rotation.to_rotation_matrix();
-    k.matrix()
-        * Matrix3::from_columns(&[
-            r.matrix().column(0).into_owned(),
-            r.matrix().column(1).into_owned(),
-            cam.translation.vector,
-        ])
+fn layout() -> LedLayout {
+    common::layout(3.0)
 }
 
 fn frame(pose: &PlanarPose, seed: u64) -> Vec<u8> {
-    let mut scene = SpotScene::new(1024, 768).image_from_plane(image_from_ff());
+    let mut scene = SpotScene::new(1024, 768).image_from_plane(common::image_from_ff(20.0));
     for l in layout().leds() {
         scene = scene.plane_disc(PlaneDisc {
             centre: pose.apply(&l.position),

@@ -6,18 +6,17 @@
 // Tests may panic on a broken invariant: that is a failure report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use nalgebra::{Isometry3, Matrix3, Point2, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Point2};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use spotcal_geometry::camera::Intrinsics;
 use spotcal_planar::{
-    CalibrationConfig, CalibrationMethod, Led, LedLayout, PlanarPose, calibrate, measure,
+    CalibrationConfig, CalibrationMethod, LedLayout, PlanarPose, calibrate, measure,
 };
 use spotcal_spots::render::{PlaneDisc, SpotScene, render};
 use spotcal_spots::{Detector, DetectorConfig, FrameView};
 
-const W: u32 = 1024;
-const H: u32 = 768;
+mod common;
+use common::{H, W};
 
 /// Camera tilt (degrees) and LED radius (mm) of a scene. The default scene is 20 deg, 3 mm.
 #[derive(Clone, Copy)]
@@ -36,48 +35,11 @@ thread_local! {
 }
 
 fn layout() -> LedLayout {
-    let p = [
-        (0.0, 0.0),
-        (60.0, 0.0),
-        (0.0, 45.0),
-        (35.0, 70.0),
-        (75.0, 40.0),
-        (20.0, 22.0),
-        (-25.0, 55.0),
-    ];
-    LedLayout::new(
-        SETUP.with(|c| c.get()).radius,
-        p.iter()
-            .enumerate()
-            .map(|(i, &(x, y))| Led {
-                id: format!("V{}", i + 1),
-                position: Point2::new(x, y),
-            })
-            .collect(),
-    )
-    .unwrap()
+    common::layout(SETUP.with(|c| c.get()).radius)
 }
 
-/// image_from_ff for a camera 800 mm above FF, tilted 20 degrees, f = 2048 px
-/// (2.56 px/mm at the plate: a ~400 mm field across 1024 px).
 fn image_from_ff() -> Matrix3<f64> {
-    let k = Intrinsics::new(2048.0, 2048.0, 0.0, 511.5, 383.5).unwrap();
-    let tilt = SETUP.with(|c| c.get()).tilt_deg;
-    let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), tilt.to_radians())
-        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3);
-    // FF origin near the plate (plate around (0, 690) mm): look at (30, 720).
-    let look = rot * Vector3::new(30.0, 720.0, 0.0);
-    let cam = Isometry3::from_parts(
-        Translation3::from(Vector3::new(0.0, 0.0, 800.0) - look),
-        rot,
-    );
-    let r = cam.rotation.to_rotation_matrix();
-    k.matrix()
-        * Matrix3::from_columns(&[
-            r.matrix().column(0).into_owned(),
-            r.matrix().column(1).into_owned(),
-            cam.translation.vector,
-        ])
+    common::image_from_ff(SETUP.with(|c| c.get()).tilt_deg)
 }
 
 fn frame(

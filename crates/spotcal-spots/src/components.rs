@@ -302,55 +302,40 @@ pub(crate) fn deblend(
 mod deblend_tests {
     use super::*;
 
+    /// Components of `f > t` on a `w` x `h` grid.
+    fn threshold(f: &impl Fn(usize, usize) -> f64, t: f64, w: usize, h: usize) -> Vec<Component> {
+        label(h, |y, out| {
+            let mut start = None;
+            for x in 0..w {
+                match (f(x, y) > t, start) {
+                    (true, None) => start = Some(x),
+                    (false, Some(s)) => {
+                        out.push(Run { y, x0: s, x1: x });
+                        start = None;
+                    }
+                    _ => {}
+                }
+            }
+            if let Some(s) = start {
+                out.push(Run { y, x0: s, x1: w });
+            }
+        })
+    }
+
     #[test]
     fn two_touching_peaks_are_split_and_a_single_peak_is_not() {
         // Two Gaussian bumps 10 px apart on a 40 x 20 grid, joined at a low level.
         let (w, h) = (40usize, 20usize);
-        let f = |x: usize, y: usize| {
-            let g = |cx: f64| (-((x as f64 - cx).powi(2) + (y as f64 - 10.0).powi(2)) / 8.0).exp();
-            100.0 * (g(15.0) + g(25.0))
+        let g = |x: usize, y: usize, cx: f64| {
+            100.0 * (-((x as f64 - cx).powi(2) + (y as f64 - 10.0).powi(2)) / 8.0).exp()
         };
-        let comps = label(h, |y, out| {
-            let mut start = None;
-            for x in 0..w {
-                match (f(x, y) > 5.0, start) {
-                    (true, None) => start = Some(x),
-                    (false, Some(s)) => {
-                        out.push(Run { y, x0: s, x1: x });
-                        start = None;
-                    }
-                    _ => {}
-                }
-            }
-            if let Some(s) = start {
-                out.push(Run { y, x0: s, x1: w });
-            }
-        });
+        let two = |x: usize, y: usize| g(x, y, 15.0) + g(x, y, 25.0);
+        let comps = threshold(&two, 5.0, w, h);
         assert_eq!(comps.len(), 1);
-        let parts = deblend(&comps[0], &f, 5.0, 3, 3.0);
-        assert_eq!(parts.len(), 2);
-        let single = |x: usize, y: usize| {
-            f(x, y).min(
-                100.0 * (-((x as f64 - 15.0).powi(2) + (y as f64 - 10.0).powi(2)) / 8.0).exp()
-                    + 1.0,
-            )
-        };
-        let one = label(h, |y, out| {
-            let mut start = None;
-            for x in 0..w {
-                match (single(x, y) > 5.0, start) {
-                    (true, None) => start = Some(x),
-                    (false, Some(s)) => {
-                        out.push(Run { y, x0: s, x1: x });
-                        start = None;
-                    }
-                    _ => {}
-                }
-            }
-            if let Some(s) = start {
-                out.push(Run { y, x0: s, x1: w });
-            }
-        });
-        assert_eq!(deblend(&one[0], &single, 5.0, 3, 3.0).len(), 1);
+        assert_eq!(deblend(&comps[0], &two, 5.0, 3, 3.0).len(), 2);
+        // One bump (with a flat shoulder where the second was): no split.
+        let one = |x: usize, y: usize| two(x, y).min(g(x, y, 15.0) + 1.0);
+        let comps = threshold(&one, 5.0, w, h);
+        assert_eq!(deblend(&comps[0], &one, 5.0, 3, 3.0).len(), 1);
     }
 }

@@ -1,0 +1,58 @@
+//! The paper-scale scene shared by the end-to-end tests and the benchmark: 7 LEDs in an
+//! asymmetric layout, a 1024 x 768 camera with f = 2048 px, 800 mm from the plate
+//! (2.56 px/mm: a ~400 mm field), tilted about x and rolled 0.3 rad, looking at
+//! FF (30, 720) mm.
+
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
+
+use nalgebra::{Isometry3, Matrix3, Point2, Translation3, UnitQuaternion, Vector3};
+use spotcal_geometry::camera::Intrinsics;
+use spotcal_planar::{Led, LedLayout};
+
+/// Image width, px.
+pub const W: u32 = 1024;
+/// Image height, px.
+pub const H: u32 = 768;
+
+/// The layout, with LED radius `radius` mm.
+pub fn layout(radius: f64) -> LedLayout {
+    let p = [
+        (0.0, 0.0),
+        (60.0, 0.0),
+        (0.0, 45.0),
+        (35.0, 70.0),
+        (75.0, 40.0),
+        (20.0, 22.0),
+        (-25.0, 55.0),
+    ];
+    LedLayout::new(
+        radius,
+        p.iter()
+            .enumerate()
+            .map(|(i, &(x, y))| Led {
+                id: format!("V{}", i + 1),
+                position: Point2::new(x, y),
+            })
+            .collect(),
+    )
+    .unwrap()
+}
+
+/// `image_from_ff` of the camera tilted by `tilt_deg`.
+pub fn image_from_ff(tilt_deg: f64) -> Matrix3<f64> {
+    let k = Intrinsics::new(2048.0, 2048.0, 0.0, 511.5, 383.5).unwrap();
+    let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), tilt_deg.to_radians())
+        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.3);
+    let look = rot * Vector3::new(30.0, 720.0, 0.0);
+    let cam = Isometry3::from_parts(
+        Translation3::from(Vector3::new(0.0, 0.0, 800.0) - look),
+        rot,
+    );
+    let r = cam.rotation.to_rotation_matrix();
+    k.matrix()
+        * Matrix3::from_columns(&[
+            r.matrix().column(0).into_owned(),
+            r.matrix().column(1).into_owned(),
+            cam.translation.vector,
+        ])
+}
