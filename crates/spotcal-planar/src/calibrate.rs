@@ -79,7 +79,8 @@ pub struct Calibration {
     pub method: CalibrationMethod,
     /// 8x8 covariance of the entries of `ff_from_image` (`[2][2] = 1`), when estimated.
     pub covariance: Option<SMatrix<f64, 8, 8>>,
-    /// Contour method: fitted offset between the half-level contour and the disc edge, mm.
+    /// Contour method: the fitted shift of the half-level contours along their outward
+    /// normals onto the disc edges, px (see `contour_refine`).
     pub radius_offset: Option<f64>,
     /// The camera model used for undistortion, if any.
     pub camera: Option<Camera>,

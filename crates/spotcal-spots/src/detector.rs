@@ -40,8 +40,8 @@ pub enum Polarity {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[non_exhaustive]
 pub enum CentreChoice {
-    /// Disc fit for spots with amplitude >= 20 noise sigmas and radius >= 1.5 px that do
-    /// not touch the border; centroid otherwise.
+    /// Disc fit for spots with amplitude >= 20 noise sigmas and radius >= 1.5 px that
+    /// neither touch the border nor saturate; centroid otherwise.
     Auto,
     /// Always the centroid.
     Centroid,
