@@ -128,15 +128,7 @@ fn render_leds(a: &LedArgs) -> Result<(), String> {
     use spotcal::planar::PlanarPose;
     use spotcal_tools::led_scene::LedCamera;
     let layout = io::read_layout(&a.layout).map_err(|e| e.to_string())?;
-    let v: Vec<f64> = a
-        .pose
-        .split(',')
-        .map(|x| {
-            x.trim()
-                .parse::<f64>()
-                .map_err(|_| format!("--pose: {x:?} is not a number"))
-        })
-        .collect::<Result<_, _>>()?;
+    let v: Vec<f64> = io::parse_numbers(&a.pose).map_err(|e| format!("--pose: {e}"))?;
     let [pa, pb, pphi] = v[..] else {
         return Err("--pose: expected A,B,PHI".into());
     };
@@ -155,15 +147,7 @@ fn render_leds(a: &LedArgs) -> Result<(), String> {
     cam.tilt = a.tilt_deg.to_radians();
     cam.focal = a.focal;
     cam.distance = a.distance;
-    let look: Vec<f64> = a
-        .look_at
-        .split(',')
-        .map(|x| {
-            x.trim()
-                .parse::<f64>()
-                .map_err(|_| format!("--look-at: {x:?} is not a number"))
-        })
-        .collect::<Result<_, _>>()?;
+    let look: Vec<f64> = io::parse_numbers(&a.look_at).map_err(|e| format!("--look-at: {e}"))?;
     let [lx, ly] = look[..] else {
         return Err("--look-at: expected X,Y".into());
     };
@@ -174,14 +158,7 @@ fn render_leds(a: &LedArgs) -> Result<(), String> {
     cam.noise = a.noise;
     cam.blur = a.blur;
     if let Some(d) = &a.distortion {
-        let c: Vec<f64> = d
-            .split(',')
-            .map(|x| {
-                x.trim()
-                    .parse::<f64>()
-                    .map_err(|_| format!("--distortion: {x:?} is not a number"))
-            })
-            .collect::<Result<_, _>>()?;
+        let c: Vec<f64> = io::parse_numbers(d).map_err(|e| format!("--distortion: {e}"))?;
         cam.distortion = spotcal::geometry::camera::Distortion::from_opencv(&c)
             .map_err(|e| format!("--distortion: {e}"))?;
     }

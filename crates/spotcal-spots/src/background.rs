@@ -127,12 +127,18 @@ impl Background {
         }
     }
 
+    /// Index (into `levels` and `spread`) of the tile containing pixel (x, y).
+    #[inline]
+    pub fn tile_index(&self, x: usize, y: usize) -> usize {
+        let tx = (x / self.tile).min(self.cols - 1);
+        let ty = (y / self.tile).min(self.rows - 1);
+        ty * self.cols + tx
+    }
+
     /// Background level of the tile containing pixel (x, y).
     #[inline]
     pub fn tile_level(&self, x: usize, y: usize) -> f64 {
-        let tx = (x / self.tile).min(self.cols - 1);
-        let ty = (y / self.tile).min(self.rows - 1);
-        self.levels[ty * self.cols + tx]
+        self.levels[self.tile_index(x, y)]
     }
 
     /// Bilinear interpolation between tile centres at (x, y).

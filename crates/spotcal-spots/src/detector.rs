@@ -336,8 +336,7 @@ impl Detector {
             }
             if cfg.deblend {
                 // Start just above the component's own threshold.
-                let base = thresholds[(c.y0 / bg.tile).min(bg.rows - 1) * bg.cols
-                    + (c.x0 / bg.tile).min(bg.cols - 1)];
+                let base = thresholds[bg.tile_index(c.x0, c.y0)];
                 comps.extend(deblend(c, &value, base, cfg.min_area, 5.0 * bg.noise));
             } else {
                 comps.push(c.clone());
@@ -358,9 +357,7 @@ impl Detector {
             // surroundings (the ring around it), not only from its tile: this removes
             // bright patches of background texture that cross the tile threshold.
             if let Threshold::Auto { k_sigma } = cfg.threshold {
-                let tx = (spot.bbox[0] / bg.tile).min(bg.cols - 1);
-                let ty = (spot.bbox[1] / bg.tile).min(bg.rows - 1);
-                let sigma = bg.spread[ty * bg.cols + tx].max(bg.noise);
+                let sigma = bg.spread[bg.tile_index(spot.bbox[0], spot.bbox[1])].max(bg.noise);
                 // The peak is the largest of `area` noisy pixels: noise alone lifts it
                 // by about sigma sqrt(2 ln area) above the local mean.
                 let lift = (2.0 * (spot.area.max(1) as f64).ln()).sqrt();

@@ -68,6 +68,20 @@ fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, IoError> {
     })
 }
 
+/// Parse a comma-separated list of finite numbers (`--pose A,B,PHI` and the like; a
+/// leading minus sign is fine).
+pub fn parse_numbers(s: &str) -> Result<Vec<f64>, String> {
+    s.split(',')
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| format!("{x:?} is not a finite number"))
+        })
+        .collect()
+}
+
 /// Read and decode an image file (PNG, TIFF, PGM, BMP, JPEG; 8 or 16 bit; colour is
 /// converted to gray).
 pub fn read_frame(path: &Path) -> Result<spotcal_spots::Frame, IoError> {
@@ -530,9 +544,7 @@ pub fn homography_json(h: &Homography, rms_px: f64, method: &str, refine: &str) 
 /// Write JSON to a file, or to stdout when `path` is `None`.
 pub fn write_json(value: &Value, path: Option<&Path>) -> Result<(), IoError> {
     ensure_finite(value, "output")?;
-    let mut text = String::new();
-    pretty(value, 0, &mut text);
-    text.push('\n');
+    let text = to_pretty_string(value) + "\n";
     match path {
         Some(p) => std::fs::write(p, text).map_err(|source| IoError::Write {
             path: p.to_owned(),

@@ -5,12 +5,14 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
 use image::{ImageBuffer, Luma};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
+
+mod common;
+use common::{assert_bad_input, json, spotcal};
 use spotcal::geometry::nalgebra::Point2;
 use spotcal::spots::render::{Disc, SpotScene, render};
 
@@ -51,22 +53,6 @@ fn write16(name: &str) -> PathBuf {
     p
 }
 
-fn spotcal(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_spotcal"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn json(out: &Output) -> Value {
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
-
 fn centres(v: &Value, image: usize) -> Vec<(f64, f64)> {
     v["images"][image]["spots"]
         .as_array()
@@ -74,18 +60,6 @@ fn centres(v: &Value, image: usize) -> Vec<(f64, f64)> {
         .iter()
         .map(|s| (s["x"].as_f64().unwrap(), s["y"].as_f64().unwrap()))
         .collect()
-}
-
-fn assert_bad_input(out: &Output, needle: &str) {
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-    assert!(err.contains(needle), "{needle:?} not in {err:?}");
 }
 
 #[test]

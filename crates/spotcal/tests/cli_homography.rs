@@ -5,30 +5,23 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use serde_json::Value;
+
+mod common;
+use common::{json, spotcal};
+
+/// The contract's bad-input check, and no panic message.
+fn assert_bad_input(out: &Output, needle: &str) {
+    common::assert_bad_input(out, needle);
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
+}
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../fixtures/homography")
         .join(name)
-}
-
-fn spotcal(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_spotcal"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn json(out: &Output) -> Value {
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("stdout is JSON")
 }
 
 fn matrix(v: &Value) -> [[f64; 3]; 3] {
@@ -55,20 +48,6 @@ fn tmp(name: &str, text: &str) -> PathBuf {
     let p = dir.join(name);
     std::fs::write(&p, text).expect("write");
     p
-}
-
-/// Fails with exit 2 and exactly one line on stderr.
-fn assert_bad_input(out: &Output, needle: &str) {
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-    assert!(err.contains(needle), "{needle:?} not in {err:?}");
-    assert!(!err.contains("panicked"), "{err}");
 }
 
 #[test]

@@ -4,11 +4,13 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
+
+mod common;
+use common::{assert_bad_input, json, spotcal};
 use spotcal::geometry::nalgebra::Matrix3;
 use spotcal::planar::PlanarPose;
 use spotcal::spots::render::{PlaneDisc, SpotScene, render, to_gray8};
@@ -69,34 +71,6 @@ fn render_plate(pose: &PlanarPose, hide: &[&str], name: &str, seed: u64) -> Path
     let p = dir().join(name);
     to_gray8(&px, 1024, 768).unwrap().save(&p).unwrap();
     p
-}
-
-fn spotcal(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_spotcal"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn json(out: &Output) -> Value {
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
-
-fn assert_bad_input(out: &Output, needle: &str) {
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-    assert!(err.contains(needle), "{needle:?} not in {err:?}");
 }
 
 fn calibrate(cal_img: &Path) -> PathBuf {

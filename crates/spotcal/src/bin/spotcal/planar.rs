@@ -39,16 +39,8 @@ pub(crate) enum MethodArg {
 
 /// `A,B,PHI` (mm, mm, rad); may start with a minus sign.
 fn parse_pose(s: &str) -> Result<[f64; 3], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|x| {
-            x.trim()
-                .parse::<f64>()
-                .map_err(|_| format!("{x:?} is not a number"))
-        })
-        .collect::<Result<_, _>>()?;
-    match v[..] {
-        [a, b, phi] if v.iter().all(|x| x.is_finite()) => Ok([a, b, phi]),
+    match io::parse_numbers(s)?[..] {
+        [a, b, phi] => Ok([a, b, phi]),
         _ => Err(format!(
             "expected A,B,PHI (three finite numbers), got {s:?}"
         )),
