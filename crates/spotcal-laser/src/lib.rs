@@ -1,39 +1,49 @@
 //! # spotcal-laser
 //!
-//! Laser eye-to-hand-workspace calibration (Hu & Chang 2012): the 8-step closed form,
-//! Levenberg-Marquardt over all 13 parameters, and the Dornaika-Horaud (1998) AX=YB
-//! baseline.
+//! Laser eye-to-hand-workspace calibration (Hu & Chang, "Eye-hand-workspace calibration
+//! using laser pointer projection on plane surface", Industrial Robot 39(2), 2012): a
+//! laser pointer on the robot's hand, its spot on a plane seen by a calibrated camera,
+//! and from hand poses and spot pixels all 13 parameters: the camera in the robot base,
+//! the plane in the camera, the beam in the hand.
 //!
-//! **Status:** skeleton. The implementation is tracked in issue 5; until then this crate
-//! only fixes its place in the workspace, its conventions and its error type.
+//! - [`model`]: the parameters and the forward model (spot pixel of a hand pose) with
+//!   its exact Jacobian.
+//! - [`design`]: grouping samples by orientation and the checks a design must pass.
+//! - [`closed_form`]: the paper's 8-step closed form (eqs. 15-34).
+//! - [`calibrate()`]: starting points (closed form and a plane-first initialisation),
+//!   robust Levenberg-Marquardt over the 13 parameters (eq. 35), outlier rejection,
+//!   covariance.
+//! - [`plan`]: hand poses following the paper's procedure, for a planned data collection.
+//! - [`precision`]: standard deviations, and the Cramér-Rao bound of a planned design.
 //!
 //! # Conventions
 //!
-//! - Frames: base (robot), ee (end effector), camera; `base_from_camera` maps camera
-//!   coordinates to base coordinates.
-//! - Units: mm and radians; ZYX Euler `R = Rz(theta) Ry(phi) Rx(psi)` in human-facing text.
+//! - **Frames**: `base` (robot), `ee` (end effector, the hand), `camera` (x right, y down,
+//!   z forward). `base_from_camera` maps camera coordinates to base coordinates,
+//!   `p_base = R p_camera + T`; robot poses are `base_from_ee`.
+//! - **Units**: mm and radians in every API; ZYX Euler `R = Rz(theta) Ry(phi) Rx(psi)` and
+//!   degrees only in human-facing text.
+//! - **Beam**: unit direction `u_E` from the pointer towards the plane; origin `o_E` where
+//!   the beam crosses one EE coordinate plane ([`model::OriginAxis`]); the paper's angles
+//!   `u_E = (cos theta sin phi, sin theta sin phi, cos phi)`.
+//! - **Plane**: `n . X = d` in the camera frame, `n` pointing away from the camera, `d > 0`.
+//! - **Pixels**: centre of the top-left pixel is (0, 0); residuals are
+//!   `measured - predicted`; pixel noise is per coordinate.
 
-use thiserror::Error;
+mod calibrate;
+pub mod closed_form;
+pub mod design;
+mod error;
+pub mod model;
+pub mod plan;
+mod plane_first;
+pub mod precision;
+mod refine;
 
-/// Errors of `spotcal-laser`.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[non_exhaustive]
-pub enum LaserError {
-    /// Fewer data than needed.
-    #[error("not enough points: needed {needed}, got {got}")]
-    NotEnoughPoints {
-        /// Minimum number required.
-        needed: usize,
-        /// Number supplied.
-        got: usize,
-    },
-    /// The data do not determine the answer.
-    #[error("degenerate configuration: {reason}")]
-    Degenerate {
-        /// What is degenerate.
-        reason: String,
-    },
-    /// An error from the geometry layer.
-    #[error(transparent)]
-    Geometry(#[from] spotcal_geometry::GeometryError),
-}
+pub use calibrate::{
+    CalibrationConfig, LaserCalibration, OutlierRule, Start, calibrate, refine,
+};
+pub use error::{LaserError, Result};
+pub use model::{Beam, LaserParams, OriginAxis, Sample, WorkPlane};
+pub use plan::{PosePlan, plan_poses};
+pub use precision::{ParameterStd, PlannedPrecision, plan_precision};

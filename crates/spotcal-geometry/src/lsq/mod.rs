@@ -367,8 +367,11 @@ fn weighted_normal_equations(
     w: &DVector<f64>,
     bs: usize,
 ) -> (DMatrix<f64>, DVector<f64>) {
+    // `transpose() * j` goes through nalgebra's gemm (matrixmultiply for these sizes),
+    // several times faster than `tr_mul`'s column dot products for tall Jacobians.
     if w.iter().all(|v| *v == 1.0) {
-        return (j.tr_mul(j), j.tr_mul(r));
+        let jt = j.transpose();
+        return (&jt * j, &jt * r);
     }
     let mut jw = j.clone();
     let mut rw = r.clone();
@@ -377,7 +380,8 @@ fn weighted_normal_equations(
         row *= s;
         rw[i] *= s;
     }
-    (jw.tr_mul(&jw), jw.tr_mul(&rw))
+    let jt = jw.transpose();
+    (&jt * &jw, &jt * &rw)
 }
 
 #[cfg(test)]
