@@ -111,10 +111,12 @@ impl CalibrationConfig {
                     reason: format!("must be in 7..={n_samples}, got {count}"),
                 })
             }
-            _ if self.max_iterations == 0 || self.starts == 0 => Err(LaserError::InvalidParameter {
-                name: "max_iterations / starts",
-                reason: "must be at least 1".into(),
-            }),
+            _ if self.max_iterations == 0 || self.starts == 0 => {
+                Err(LaserError::InvalidParameter {
+                    name: "max_iterations / starts",
+                    reason: "must be at least 1".into(),
+                })
+            }
             _ => Ok(()),
         }
     }
@@ -187,14 +189,17 @@ pub fn calibrate(
     config: &CalibrationConfig,
 ) -> Result<LaserCalibration> {
     config.validate(samples.len())?;
-    let t0 = std::time::Instant::now();
     let design = validate_design(samples)?;
     let x = rays(camera, samples)?;
     let cf = closed_form(camera, samples, &design);
     let mut starts: Vec<(f64, LaserParams, Start)> = Vec::new();
     let all: Vec<usize> = (0..samples.len()).collect();
     if let Ok(c) = &cf {
-        starts.push((score(camera, samples, &c.params), c.params, Start::ClosedForm));
+        starts.push((
+            score(camera, samples, &c.params),
+            c.params,
+            Start::ClosedForm,
+        ));
     }
     let extra: Vec<_> = cf
         .as_ref()
@@ -231,7 +236,6 @@ pub fn calibrate(
                 .into(),
         });
     }
-    if std::env::var("LASER_DBG").is_ok() { eprintln!("starts {:?} n {}", t0.elapsed(), starts.len()); }
     let robust = !matches!(config.outliers, OutlierRule::None);
     // A short run from each of the best starts decides which basin to finish in.
     let mut best: Option<(f64, LaserParams, Start)> = None;
@@ -244,7 +248,11 @@ pub fn calibrate(
         let Ok(p) = refine_start(camera, samples, &all, p0, robust, SCREEN_ITERATIONS, 1) else {
             continue;
         };
-        let s = if robust { score(camera, samples, &p) } else { cost_all(camera, samples, &p) };
+        let s = if robust {
+            score(camera, samples, &p)
+        } else {
+            cost_all(camera, samples, &p)
+        };
         if best.as_ref().is_none_or(|b| s < b.0) {
             best = Some((s, p, *start));
         }
@@ -254,9 +262,15 @@ pub fn calibrate(
             reason: "the refinement failed from every starting point".into(),
         });
     };
-    if std::env::var("LASER_DBG").is_ok() { eprintln!("screened {:?}", t0.elapsed()); }
-    let params = refine_start(camera, samples, &all, &screened, robust, config.max_iterations, 1)?;
-    if std::env::var("LASER_DBG").is_ok() { eprintln!("refined {:?}", t0.elapsed()); }
+    let params = refine_start(
+        camera,
+        samples,
+        &all,
+        &screened,
+        robust,
+        config.max_iterations,
+        1,
+    )?;
     finish(camera, samples, params, start, cf, config)
 }
 
@@ -289,7 +303,15 @@ pub fn refine(
     }
     let all: Vec<usize> = (0..samples.len()).collect();
     let robust = !matches!(config.outliers, OutlierRule::None);
-    let p = refine_start(camera, samples, &all, start, robust, config.max_iterations, 2)?;
+    let p = refine_start(
+        camera,
+        samples,
+        &all,
+        start,
+        robust,
+        config.max_iterations,
+        2,
+    )?;
     let cf = Err(LaserError::Degenerate {
         reason: "not computed: refinement from a given start".into(),
     });
@@ -312,7 +334,11 @@ fn median(v: &mut [f64]) -> f64 {
     }
     v.sort_by(|a, b| a.total_cmp(b));
     let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
 }
 
 /// Median residual norm over all samples (infinite if any sample has no spot).
@@ -404,8 +430,14 @@ fn finish(
                         ),
                     });
                 }
-                let refit =
-                    refine_subset(camera, samples, &next, &p, Loss::Squared, config.max_iterations)?;
+                let refit = refine_subset(
+                    camera,
+                    samples,
+                    &next,
+                    &p,
+                    Loss::Squared,
+                    config.max_iterations,
+                )?;
                 p = refit.params;
                 let changed = next != used;
                 used = next;
@@ -420,7 +452,14 @@ fn finish(
     }
     let refit = match fit {
         Some(f) => f,
-        None => refine_subset(camera, samples, &used, &p, Loss::Squared, config.max_iterations)?,
+        None => refine_subset(
+            camera,
+            samples,
+            &used,
+            &p,
+            Loss::Squared,
+            config.max_iterations,
+        )?,
     };
     let p = refit.params;
     let r = residuals(camera, samples, &p);

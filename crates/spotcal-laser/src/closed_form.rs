@@ -5,7 +5,10 @@
 //! recover depth from a nearly affine view), so [`crate::calibrate`] uses it as one of
 //! several starting points and reports it beside the refined estimate.
 
-use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Matrix3x4, Point3, Rotation3, SymmetricEigen, Translation3, Vector3, Vector4};
+use nalgebra::{
+    DMatrix, DVector, Isometry3, Matrix3, Matrix3x4, Point3, Rotation3, SymmetricEigen,
+    Translation3, Vector3, Vector4,
+};
 use spotcal_geometry::camera::Camera;
 use spotcal_geometry::rotation::skew;
 
@@ -68,7 +71,10 @@ pub fn closed_form(camera: &Camera, samples: &[Sample], design: &Design) -> Resu
         s += gh * gh.transpose() / f;
     }
     let eig = SymmetricEigen::new(s);
-    let mut n = eig.eigenvectors.column(argmin(&eig.eigenvalues)).into_owned();
+    let mut n = eig
+        .eigenvectors
+        .column(argmin(&eig.eigenvalues))
+        .into_owned();
     let mean_ray = x.iter().fold(Vector3::zeros(), |a, b| a + b);
     if n.dot(&mean_ray) < 0.0 {
         n = -n;
@@ -93,7 +99,11 @@ pub fn closed_form(camera: &Camera, samples: &[Sample], design: &Design) -> Resu
         let dir = dir - n * n.dot(&dir);
         let dn = dir.norm();
         let pn = (large / small - 1.0).max(0.0).sqrt();
-        let p = if dn > 0.0 { dir * (pn / dn) } else { Vector3::zeros() };
+        let p = if dn > 0.0 {
+            dir * (pn / dn)
+        } else {
+            Vector3::zeros()
+        };
         p_candidates.push(p);
     }
     // Step 5: rotation from the rows of Gh_m = lambda_m G_m R^T, with the sign of each
@@ -132,7 +142,8 @@ pub fn closed_form(camera: &Camera, samples: &[Sample], design: &Design) -> Resu
             ss += parts[m][k].1;
         }
         let (r, _) = kabsch(&h);
-        ((ss - 2.0 * (r.transpose() * h).trace()).max(0.0) / (0.5 * ss).max(f64::MIN_POSITIVE)).sqrt()
+        ((ss - 2.0 * (r.transpose() * h).trace()).max(0.0) / (0.5 * ss).max(f64::MIN_POSITIVE))
+            .sqrt()
     };
     let signs: Vec<usize> = if m_count <= EXHAUSTIVE_SIGNS {
         // Every combination: a wrong sign admits no common rotation, but with small beam
@@ -187,7 +198,9 @@ pub fn closed_form(camera: &Camera, samples: &[Sample], design: &Design) -> Resu
         s
     };
     let sign_of = |k: usize| if k == 0 { 1.0 } else { -1.0 };
-    let pairs: Vec<_> = (0..m_count).flat_map(|m| pairs_for(m, sign_of(signs[m]))).collect();
+    let pairs: Vec<_> = (0..m_count)
+        .flat_map(|m| pairs_for(m, sign_of(signs[m])))
+        .collect();
     let (r, rot_res) = rotation_from_vectors(&pairs)?;
     let signs: Vec<f64> = signs.iter().map(|&k| sign_of(k)).collect();
     let u_cam: Vec<Vector3<f64>> = (0..m_count)
@@ -276,7 +289,10 @@ fn kabsch(h: &Matrix3<f64>) -> (Matrix3<f64>, bool) {
     match (svd.u, svd.v_t) {
         (Some(u), Some(vt)) => {
             let d = (u * vt).determinant().signum();
-            (u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * vt, true)
+            (
+                u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * vt,
+                true,
+            )
         }
         _ => (Matrix3::identity(), false),
     }
@@ -376,7 +392,12 @@ pub(crate) fn dlt_3x4(w: &[Vector3<f64>], x: &[Vector3<f64>]) -> Result<Matrix3x
     let wm = w.iter().fold(Vector3::zeros(), |a, b| a + b) / nf;
     let ws = (w.iter().map(|v| (v - wm).norm_squared()).sum::<f64>() / nf).sqrt() / 3f64.sqrt();
     let xm = x.iter().fold(Vector3::zeros(), |a, b| a + b) / nf;
-    let xs = (x.iter().map(|v| ((v - xm).xy()).norm_squared()).sum::<f64>() / nf).sqrt()
+    let xs = (x
+        .iter()
+        .map(|v| ((v - xm).xy()).norm_squared())
+        .sum::<f64>()
+        / nf)
+        .sqrt()
         / 2f64.sqrt();
     if !(ws > 0.0) || !(xs > 0.0) {
         return Err(LaserError::Degenerate {

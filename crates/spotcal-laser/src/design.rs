@@ -46,9 +46,8 @@ pub fn group_orientations(samples: &[Sample]) -> Vec<Orientation> {
     let mut groups: Vec<Orientation> = Vec::new();
     for (i, s) in samples.iter().enumerate() {
         let r = s.base_from_ee.rotation.to_rotation_matrix();
-        let same = |g: &Orientation| {
-            (g.rotation.matrix() - r.matrix()).amax() <= ROTATION_TOLERANCE
-        };
+        let same =
+            |g: &Orientation| (g.rotation.matrix() - r.matrix()).amax() <= ROTATION_TOLERANCE;
         match groups.iter_mut().find(|g| same(g)) {
             Some(g) => g.samples.push(i),
             None => groups.push(Orientation {
@@ -64,7 +63,11 @@ pub fn group_orientations(samples: &[Sample]) -> Vec<Orientation> {
 pub(crate) fn check_finite(samples: &[Sample]) -> Result<()> {
     for (i, s) in samples.iter().enumerate() {
         let ok = s.pixel.coords.iter().all(|v| v.is_finite())
-            && s.base_from_ee.translation.vector.iter().all(|v| v.is_finite())
+            && s.base_from_ee
+                .translation
+                .vector
+                .iter()
+                .all(|v| v.is_finite())
             && s.base_from_ee.rotation.coords.iter().all(|v| v.is_finite());
         if !ok {
             return Err(LaserError::NonFinite {
@@ -168,7 +171,10 @@ mod tests {
 
     fn sample(rot: Vector3<f64>, t: [f64; 3], px: [f64; 2]) -> Sample {
         Sample::new(
-            Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), Rotation3::new(rot).into()),
+            Isometry3::from_parts(
+                Translation3::new(t[0], t[1], t[2]),
+                Rotation3::new(rot).into(),
+            ),
             Point2::new(px[0], px[1]),
         )
     }
@@ -177,15 +183,27 @@ mod tests {
         (0..7)
             .map(|k| {
                 let k = k as f64;
-                let z = if coplanar { 0.0 } else { (k * 1.3).sin() * 10.0 };
-                sample(rot, [k * 5.0, (k * 0.7).cos() * 8.0, z], [k * 3.0, (k * 0.9).sin() * 9.0])
+                let z = if coplanar {
+                    0.0
+                } else {
+                    (k * 1.3).sin() * 10.0
+                };
+                sample(
+                    rot,
+                    [k * 5.0, (k * 0.7).cos() * 8.0, z],
+                    [k * 3.0, (k * 0.9).sin() * 9.0],
+                )
             })
             .collect()
     }
 
     #[test]
     fn groups_and_checks() {
-        let rots = [Vector3::zeros(), Vector3::new(0.2, 0.0, 0.0), Vector3::new(0.0, 0.3, 0.1)];
+        let rots = [
+            Vector3::zeros(),
+            Vector3::new(0.2, 0.0, 0.0),
+            Vector3::new(0.0, 0.3, 0.1),
+        ];
         let mut s: Vec<Sample> = rots.iter().flat_map(|r| group(*r, false)).collect();
         let d = validate_design(&s).unwrap();
         assert_eq!(d.orientations.len(), 3);
@@ -200,7 +218,11 @@ mod tests {
         let short: Vec<Sample> = s[..19].to_vec();
         assert!(matches!(
             validate_design(&short),
-            Err(LaserError::NotEnoughTranslations { orientation: 2, needed: 6, got: 5 })
+            Err(LaserError::NotEnoughTranslations {
+                orientation: 2,
+                needed: 6,
+                got: 5
+            })
         ));
         // Coplanar translations.
         let mut cop: Vec<Sample> = s[..14].to_vec();
@@ -211,6 +233,9 @@ mod tests {
         }
         // Non-finite.
         s[3].pixel.x = f64::NAN;
-        assert!(matches!(validate_design(&s), Err(LaserError::NonFinite { index: 3, .. })));
+        assert!(matches!(
+            validate_design(&s),
+            Err(LaserError::NonFinite { index: 3, .. })
+        ));
     }
 }

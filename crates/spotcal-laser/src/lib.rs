@@ -40,10 +40,8 @@ mod plane_first;
 pub mod precision;
 mod refine;
 
-pub use calibrate::{
-    CalibrationConfig, LaserCalibration, OutlierRule, Start, calibrate, refine,
-};
+pub use calibrate::{CalibrationConfig, LaserCalibration, OutlierRule, Start, calibrate, refine};
 pub use error::{LaserError, Result};
-pub use model::{Beam, LaserParams, OriginAxis, Sample, WorkPlane};
+pub use model::{Beam, LaserParams, OriginAxis, RelativeErrors, Sample, WorkPlane};
 pub use plan::{PosePlan, plan_poses};
 pub use precision::{ParameterStd, PlannedPrecision, plan_precision};

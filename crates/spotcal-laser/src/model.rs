@@ -9,7 +9,7 @@
 //! intrinsics and distortion. OpenCV has no counterpart; `cv::projectPoints` is the last
 //! step.
 
-use nalgebra::{Isometry3, Matrix3, Point2, Point3, Rotation3, SMatrix, Translation3, Unit, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point2, Point3, SMatrix, Translation3, Unit, Vector3};
 use spotcal_geometry::camera::Camera;
 use spotcal_geometry::rotation::{rotation_from_rotation_vector, skew};
 
@@ -251,7 +251,8 @@ impl LaserParams {
     pub fn retract(&self, delta: &[f64; PARAMETER_COUNT]) -> Result<Self> {
         let r = self.base_from_camera.rotation.to_rotation_matrix()
             * rotation_from_rotation_vector(&Vector3::new(delta[0], delta[1], delta[2]));
-        let t = self.base_from_camera.translation.vector + Vector3::new(delta[3], delta[4], delta[5]);
+        let t =
+            self.base_from_camera.translation.vector + Vector3::new(delta[3], delta[4], delta[5]);
         let a = self.plane.nearest_point() + Vector3::new(delta[6], delta[7], delta[8]);
         let d = a.norm();
         let plane = WorkPlane::new(a, d * d)?;
@@ -316,6 +317,31 @@ impl LaserParams {
         base_from_ee: &Isometry3<f64>,
     ) -> Result<Prediction> {
         Local::new(self, &[0.0; PARAMETER_COUNT])?.predict(camera, base_from_ee)
+    }
+}
+
+/// The paper's error measures of an estimate (Hu & Chang 2012, sec. 4.1): relative
+/// Frobenius norms of the `base_from_camera` errors, as fractions (x 100 for percent).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct RelativeErrors {
+    /// `|R_est - R|_F / |R|_F`.
+    pub rotation: f64,
+    /// `|T_est - T| / |T|`.
+    pub translation: f64,
+}
+
+impl RelativeErrors {
+    /// The errors of `estimate` against `truth`.
+    pub fn of(estimate: &Isometry3<f64>, truth: &Isometry3<f64>) -> Self {
+        let re = estimate.rotation.to_rotation_matrix().into_inner();
+        let rt = truth.rotation.to_rotation_matrix().into_inner();
+        let te = estimate.translation.vector;
+        let tt = truth.translation.vector;
+        Self {
+            rotation: (re - rt).norm() / rt.norm(),
+            translation: (te - tt).norm() / tt.norm().max(f64::MIN_POSITIVE),
+        }
     }
 }
 
@@ -491,7 +517,8 @@ impl Local {
         let mut jac = SMatrix::<f64, 2, PARAMETER_COUNT>::zeros();
         jac.fixed_view_mut::<2, 3>(0, 0)
             .copy_from(&(jo * do_dw + ju * du_dw));
-        jac.fixed_view_mut::<2, 3>(0, 3).copy_from(&(-(jo * self.rt)));
+        jac.fixed_view_mut::<2, 3>(0, 3)
+            .copy_from(&(-(jo * self.rt)));
         jac.fixed_view_mut::<2, 3>(0, 6).copy_from(&(jp * dx_da));
         jac.fixed_view_mut::<2, 2>(0, 9)
             .copy_from(&(ju * rtm * self.du_ee));
@@ -533,6 +560,7 @@ pub(crate) fn predict_local(
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
+    use nalgebra::Rotation3;
     use spotcal_geometry::camera::{Distortion, Intrinsics};
     use spotcal_geometry::rotation::EulerZyx;
 
@@ -576,7 +604,9 @@ mod tests {
         for tilt in [Vector3::zeros(), Vector3::new(0.1, -0.05, 0.2)] {
             let r_m = Rotation3::new(tilt) * rot;
             let pose = pose(&p, r_m.scaled_axis());
-            let delta0 = [0.01, -0.02, 0.015, 1.0, -2.0, 0.5, 3.0, -2.0, 1.0, 0.01, -0.02, 1.0, -0.5];
+            let delta0 = [
+                0.01, -0.02, 0.015, 1.0, -2.0, 0.5, 3.0, -2.0, 1.0, 0.01, -0.02, 1.0, -0.5,
+            ];
             for delta in [[0.0; PARAMETER_COUNT], delta0] {
                 let pr = predict_local(&cam, &p, &delta, &pose).unwrap();
                 for k in 0..PARAMETER_COUNT {
@@ -603,14 +633,21 @@ mod tests {
 
     #[test]
     fn beam_origin_moves_to_its_plane() {
-        let b = Beam::new(Vector3::new(1.0, 0.2, 0.3), Point3::new(5.0, 1.0, 2.0), OriginAxis::X)
-            .unwrap();
+        let b = Beam::new(
+            Vector3::new(1.0, 0.2, 0.3),
+            Point3::new(5.0, 1.0, 2.0),
+            OriginAxis::X,
+        )
+        .unwrap();
         assert_eq!(b.origin_ee.x, 0.0);
         // The point (5, 1, 2) is still on the beam.
         let d = Point3::new(5.0, 1.0, 2.0) - b.origin_ee;
         assert!(d.cross(&b.direction_ee).norm() < 1e-12);
         assert!(Beam::new(Vector3::new(0.0, 1.0, 0.0), Point3::origin(), OriginAxis::X).is_err());
-        assert_eq!(OriginAxis::steepest(&Vector3::new(0.1, -0.9, 0.3)), OriginAxis::Y);
+        assert_eq!(
+            OriginAxis::steepest(&Vector3::new(0.1, -0.9, 0.3)),
+            OriginAxis::Y
+        );
         let [th, ph] = b.spherical();
         let u = Beam::direction_from_spherical(th, ph);
         assert!((u - b.direction_ee.into_inner()).norm() < 1e-12);
@@ -622,7 +659,8 @@ mod tests {
         let cam = camera();
         // A beam pointing away from the plane.
         let cam_z = p.base_from_camera.rotation * Vector3::z();
-        let rot = Rotation3::rotation_between(&p.beam.direction_ee.into_inner(), &(-cam_z)).unwrap();
+        let rot =
+            Rotation3::rotation_between(&p.beam.direction_ee.into_inner(), &(-cam_z)).unwrap();
         let pose = Isometry3::from_parts(Translation3::new(500.0, 150.0, 300.0), rot.into());
         assert!(matches!(
             p.predict(&cam, &pose),

@@ -24,7 +24,7 @@ pub struct PosePlan {
     pub directions: usize,
     /// Stops along each direction. Default 3 (so 1 + 3 x 3 = 10 samples per orientation).
     pub stops: usize,
-    /// Distance between stops, mm. Default 15.
+    /// Distance between stops, mm. Default 30.
     pub step_mm: f64,
     /// Distance from the beam origin to the plane along the beam, mm. Default 300.
     pub standoff_mm: f64,
@@ -46,7 +46,7 @@ impl Default for PosePlan {
             orientations: 5,
             directions: 3,
             stops: 3,
-            step_mm: 15.0,
+            step_mm: 30.0,
             standoff_mm: 300.0,
             max_tilt: 30f64.to_radians(),
             orthogonal: false,
@@ -129,7 +129,10 @@ pub fn plan_poses<R: Rng + ?Sized>(
         reason: reason.into(),
     };
     if plan.orientations == 0 || plan.directions == 0 || plan.stops == 0 {
-        return Err(bad("orientations / directions / stops", "must be at least 1"));
+        return Err(bad(
+            "orientations / directions / stops",
+            "must be at least 1",
+        ));
     }
     if !(plan.step_mm > 0.0) || !(plan.standoff_mm > 0.0) || !plan.step_mm.is_finite() {
         return Err(bad("step_mm / standoff_mm", "must be finite and positive"));
@@ -147,7 +150,9 @@ pub fn plan_poses<R: Rng + ?Sized>(
     if !(w > 2.0 * m + 1.0) || !(h > 2.0 * m + 1.0) {
         return Err(bad("image_size", "too small for the margin"));
     }
-    let inside = |p: &Point2<f64>| p.x >= m - 0.5 && p.x <= w - 0.5 - m && p.y >= m - 0.5 && p.y <= h - 0.5 - m;
+    let inside = |p: &Point2<f64>| {
+        p.x >= m - 0.5 && p.x <= w - 0.5 - m && p.y >= m - 0.5 && p.y <= h - 0.5 - m
+    };
     let n = expected.plane.normal_camera.into_inner();
     let d = expected.plane.distance;
     let base_from_camera = expected.base_from_camera;
@@ -158,7 +163,9 @@ pub fn plan_poses<R: Rng + ?Sized>(
         for _ in 0..1000 {
             // A random spot in view and its point on the plane.
             let px = Point2::new(rng.random_range(m..w - m), rng.random_range(m..h - m));
-            let Ok(ray) = camera.unproject(&px) else { continue };
+            let Ok(ray) = camera.unproject(&px) else {
+                continue;
+            };
             let nr = n.dot(&ray);
             if !(nr > 0.0) {
                 continue;
@@ -174,7 +181,9 @@ pub fn plan_poses<R: Rng + ?Sized>(
                 n
             };
             let dir_base = base_from_camera.rotation * dir_cam;
-            let Some(align) = Rotation3::rotation_between(&u_ee, &dir_base) else { continue };
+            let Some(align) = Rotation3::rotation_between(&u_ee, &dir_base) else {
+                continue;
+            };
             let spin = Rotation3::from_axis_angle(
                 &Unit::new_normalize(dir_base),
                 rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
@@ -184,8 +193,11 @@ pub fn plan_poses<R: Rng + ?Sized>(
             let origin_base = target_base - dir_base * plan.standoff_mm;
             let t0 = origin_base.coords - r_m * expected.beam.origin_ee.coords;
             let dirs: Vec<Vector3<f64>> = if plan.orthogonal {
-                let q = Rotation3::new(random_unit(rng) * rng.random_range(0.0..std::f64::consts::PI));
-                (0..plan.directions).map(|j| q.matrix().column(j % 3).into_owned()).collect()
+                let q =
+                    Rotation3::new(random_unit(rng) * rng.random_range(0.0..std::f64::consts::PI));
+                (0..plan.directions)
+                    .map(|j| q.matrix().column(j % 3).into_owned())
+                    .collect()
             } else {
                 (0..plan.directions).map(|_| random_unit(rng)).collect()
             };
@@ -203,7 +215,9 @@ pub fn plan_poses<R: Rng + ?Sized>(
             if plan.directions >= 3 && !(ev[2] > 0.01 * ev[0]) {
                 continue;
             }
-            let ok = group.iter().all(|p| expected.predict(camera, p).is_ok_and(|q| inside(&q)));
+            let ok = group
+                .iter()
+                .all(|p| expected.predict(camera, p).is_ok_and(|q| inside(&q)));
             if ok {
                 found = Some(group);
                 break;
@@ -213,7 +227,8 @@ pub fn plan_poses<R: Rng + ?Sized>(
             Some(g) => poses.extend(g),
             None => {
                 return Err(LaserError::Degenerate {
-                    reason: "no orientation keeps the spots in view; reduce step_mm or max_tilt".into(),
+                    reason: "no orientation keeps the spots in view; reduce step_mm or max_tilt"
+                        .into(),
                 });
             }
         }

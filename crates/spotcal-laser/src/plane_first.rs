@@ -12,7 +12,9 @@
 //! normals make the maps projective instead of affine and the rotation inconsistent, so
 //! the caller tries several and keeps the one that reprojects best.
 
-use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point3, SMatrix, Translation3, Unit, Vector3};
+use nalgebra::{
+    DMatrix, DVector, Isometry3, Matrix3, Point3, SMatrix, Translation3, Unit, Vector3,
+};
 use spotcal_geometry::rotation::skew;
 
 use crate::closed_form::solve_lsq;
@@ -48,7 +50,9 @@ impl Prep {
             }
             pinv.push(
                 a.pseudo_inverse(1e-12)
-                    .map_err(|e| LaserError::Degenerate { reason: e.to_string() })?,
+                    .map_err(|e| LaserError::Degenerate {
+                        reason: e.to_string(),
+                    })?,
             );
         }
         Ok(Self { pinv })
@@ -119,7 +123,11 @@ pub(crate) fn plane_first(
     let mut ue = ue.normalize();
     let axis = OriginAxis::steepest(&ue);
     let [fi, fj] = axis.free();
-    let v_m: Vec<Vector3<f64>> = design.orientations.iter().map(|g| g.rotation * ue).collect();
+    let v_m: Vec<Vector3<f64>> = design
+        .orientations
+        .iter()
+        .map(|g| g.rotation * ue)
+        .collect();
     let nu = Unit::new_normalize(n);
     let [e1, e2] = tangent_basis(&nu);
     // v x (b1 y1 + b2 y2 + c - R_m E o' - t) = 0; unknowns b1 (3), b2 (3), c (3), o' (2).
@@ -225,7 +233,11 @@ pub(crate) fn candidate_normals(extra: &[Vector3<f64>]) -> Vec<Vec<Unit<Vector3<
             (0..8)
                 .map(|k| {
                     let az = (k as f64) * std::f64::consts::FRAC_PI_4;
-                    Unit::new_normalize(Vector3::new(t.sin() * az.cos(), t.sin() * az.sin(), t.cos()))
+                    Unit::new_normalize(Vector3::new(
+                        t.sin() * az.cos(),
+                        t.sin() * az.sin(),
+                        t.cos(),
+                    ))
                 })
                 .collect(),
         );

@@ -35,8 +35,19 @@ pub fn reported_values(p: &LaserParams) -> [f64; PARAMETER_COUNT] {
     let [fi, fj] = p.beam.axis.free();
     let a = p.plane.nearest_point();
     [
-        e.theta, e.phi, e.psi, t.x, t.y, t.z, th, ph, p.beam.origin_ee[fi],
-        p.beam.origin_ee[fj], a.x, a.y, a.z,
+        e.theta,
+        e.phi,
+        e.psi,
+        t.x,
+        t.y,
+        t.z,
+        th,
+        ph,
+        p.beam.origin_ee[fi],
+        p.beam.origin_ee[fj],
+        a.x,
+        a.y,
+        a.z,
     ]
 }
 
@@ -63,7 +74,11 @@ pub fn reported_covariance(p: &LaserParams, local: &DMatrix<f64>) -> Result<DMat
         let vp = reported_values(&p.retract(&dp)?);
         let vm = reported_values(&p.retract(&dm)?);
         for i in 0..PARAMETER_COUNT {
-            let diff = if i < 3 || i == 6 { wrap(vp[i] - vm[i]) } else { vp[i] - vm[i] };
+            let diff = if i < 3 || i == 6 {
+                wrap(vp[i] - vm[i])
+            } else {
+                vp[i] - vm[i]
+            };
             jac[(i, k)] = diff / (2.0 * h);
         }
     }
@@ -170,7 +185,9 @@ pub fn plan_precision(
     }
     let mut pixels = Vec::with_capacity(poses.len());
     for (i, pose) in poses.iter().enumerate() {
-        let p = expected.predict(camera, pose).map_err(|e| with_index(e, i))?;
+        let p = expected
+            .predict(camera, pose)
+            .map_err(|e| with_index(e, i))?;
         pixels.push(p);
     }
     let samples: Vec<Sample> = poses

@@ -50,7 +50,9 @@ impl Problem for LaserProblem<'_> {
         let local = Local::new(&self.reference, &delta_of(x)).map_err(to_geometry)?;
         for (k, &i) in self.used.iter().enumerate() {
             let s = &self.samples[i];
-            let p = local.pixel(self.camera, &s.base_from_ee).map_err(to_geometry)?;
+            let p = local
+                .pixel(self.camera, &s.base_from_ee)
+                .map_err(to_geometry)?;
             out[2 * k] = p.x - s.pixel.x;
             out[2 * k + 1] = p.y - s.pixel.y;
         }
@@ -60,7 +62,9 @@ impl Problem for LaserProblem<'_> {
         let local = Local::new(&self.reference, &delta_of(x)).map_err(to_geometry)?;
         for (k, &i) in self.used.iter().enumerate() {
             let s = &self.samples[i];
-            let p = local.predict(self.camera, &s.base_from_ee).map_err(to_geometry)?;
+            let p = local
+                .predict(self.camera, &s.base_from_ee)
+                .map_err(to_geometry)?;
             for c in 0..PARAMETER_COUNT {
                 out[(2 * k, c)] = p.jacobian[(0, c)];
                 out[(2 * k + 1, c)] = p.jacobian[(1, c)];
@@ -106,7 +110,6 @@ pub(crate) fn refine_subset(
         .initial_damping(1e-9);
     let report = lm.solve(&problem, DVector::zeros(PARAMETER_COUNT))?;
     let params = start.retract(&delta_of(&report.params))?;
-    if std::env::var("LASER_DBG").is_ok() { eprintln!("lm: its {} evals {} term {:?} loss {:?} n {}", report.iterations, report.evaluations, report.termination, loss, used.len()); }
     Ok(Refined {
         params,
         cost: report.cost,
@@ -126,7 +129,12 @@ pub(crate) fn residuals(
     };
     samples
         .iter()
-        .map(|s| local.pixel(camera, &s.base_from_ee).ok().map(|p| s.pixel - p))
+        .map(|s| {
+            local
+                .pixel(camera, &s.base_from_ee)
+                .ok()
+                .map(|p| s.pixel - p)
+        })
         .collect()
 }
 

@@ -9,7 +9,9 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use spotcal_laser::precision::reported_values;
-use spotcal_laser::{CalibrationConfig, OutlierRule, PosePlan, Sample, calibrate, plan_poses, plan_precision};
+use spotcal_laser::{
+    CalibrationConfig, OutlierRule, PosePlan, Sample, calibrate, plan_poses, plan_precision,
+};
 
 fn wrap(a: f64) -> f64 {
     a - std::f64::consts::TAU * (a / std::f64::consts::TAU).round()
@@ -41,20 +43,27 @@ fn run(sigma: f64, trials: usize, seed: u64, rule: OutlierRule) -> Stats {
     let crb_v = flat(&crb_std);
     let tv = reported_values(&truth);
     let normal = Normal::new(0.0, sigma).unwrap();
-    let mut sq = vec![0.0; 13];
-    let mut mean_std = vec![0.0; 13];
+    let mut sq = [0.0; 13];
+    let mut mean_std = [0.0; 13];
     for _ in 0..trials {
         let noisy: Vec<Sample> = clean
             .iter()
             .map(|s| {
-                let p = Point2::new(s.pixel.x + normal.sample(&mut rng), s.pixel.y + normal.sample(&mut rng));
+                let p = Point2::new(
+                    s.pixel.x + normal.sample(&mut rng),
+                    s.pixel.y + normal.sample(&mut rng),
+                );
                 Sample::new(s.base_from_ee, p)
             })
             .collect();
         let cal = calibrate(&cam, &noisy, &CalibrationConfig::default().outliers(rule)).unwrap();
         let ev = reported_values(&cal.params);
         for i in 0..13 {
-            let d = if i < 3 || i == 6 { wrap(ev[i] - tv[i]) } else { ev[i] - tv[i] };
+            let d = if i < 3 || i == 6 {
+                wrap(ev[i] - tv[i])
+            } else {
+                ev[i] - tv[i]
+            };
             sq[i] += d * d;
         }
         for (i, s) in flat(&cal.std).iter().enumerate() {
@@ -72,10 +81,34 @@ fn run(sigma: f64, trials: usize, seed: u64, rule: OutlierRule) -> Stats {
 fn refined_estimate_is_at_the_cramer_rao_bound() {
     for (sigma, seed) in [(0.5, 11u64), (1.0, 12)] {
         let s = run(sigma, 200, seed, OutlierRule::None);
-        eprintln!("sigma {sigma}: rms/crb {:?}", s.rms_over_crb.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>());
-        eprintln!("sigma {sigma}: std/spread {:?}", s.std_over_spread.iter().map(|v| format!("{v:.3}")).collect::<Vec<_>>());
+        eprintln!(
+            "sigma {sigma}: rms/crb {:?}",
+            s.rms_over_crb
+                .iter()
+                .map(|v| format!("{v:.3}"))
+                .collect::<Vec<_>>()
+        );
+        eprintln!(
+            "sigma {sigma}: std/spread {:?}",
+            s.std_over_spread
+                .iter()
+                .map(|v| format!("{v:.3}"))
+                .collect::<Vec<_>>()
+        );
+        // 200 trials: the sampling spread of an RMS ratio is ~5 %, so +-15 % is ~3
+        // standard errors; a biased or inefficient estimator (or a wrong Jacobian in the
+        // covariance) breaks it.
         for (i, r) in s.rms_over_crb.iter().enumerate() {
-            assert!(*r > 0.8 && *r < 1.2, "sigma {sigma} param {i}: rms/crb {r}");
+            assert!(
+                *r > 0.85 && *r < 1.15,
+                "sigma {sigma} param {i}: rms/crb {r}"
+            );
+        }
+        for (i, r) in s.std_over_spread.iter().enumerate() {
+            assert!(
+                *r > 0.85 && *r < 1.15,
+                "sigma {sigma} param {i}: std/spread {r}"
+            );
         }
     }
 }

@@ -14,8 +14,11 @@ pub fn camera(distorted: bool) -> Camera {
     } else {
         Distortion::none()
     };
-    Camera::new(Intrinsics::new(543.0, 543.0, 0.05 * 543.0, 320.0, 240.0).unwrap(), d)
-        .with_image_size(640, 480)
+    Camera::new(
+        Intrinsics::new(543.0, 543.0, 0.05 * 543.0, 320.0, 240.0).unwrap(),
+        d,
+    )
+    .with_image_size(640, 480)
 }
 
 /// The paper's true parameters with a plane tilted by random angles in [-5, 5] deg about
@@ -43,7 +46,10 @@ pub fn samples(camera: &Camera, p: &LaserParams, poses: &[Isometry3<f64>]) -> Ve
 /// Largest relative error over the 13 parameters (rotation in rad, lengths relative to
 /// their true norm).
 pub fn max_error(est: &LaserParams, truth: &LaserParams) -> f64 {
-    let r = est.base_from_camera.rotation.angle_to(&truth.base_from_camera.rotation);
+    let r = est
+        .base_from_camera
+        .rotation
+        .angle_to(&truth.base_from_camera.rotation);
     let t = (est.base_from_camera.translation.vector - truth.base_from_camera.translation.vector)
         .norm()
         / truth.base_from_camera.translation.vector.norm();
