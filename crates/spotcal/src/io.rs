@@ -11,6 +11,12 @@ use spotcal_geometry::homography::Homography;
 use spotcal_geometry::nalgebra::{Matrix3, Point2};
 use thiserror::Error;
 
+mod laser;
+pub use laser::{
+    ROTATION_FILE_TOLERANCE, laser_calibration_json, laser_params_json, laser_samples_json,
+    read_laser_samples, rigid_json,
+};
+
 /// Errors reading or writing contract files.
 #[derive(Debug, Error)]
 #[non_exhaustive]

@@ -6,6 +6,7 @@
 
 mod detect;
 mod homography;
+mod laser;
 mod planar;
 
 use std::process::ExitCode;
@@ -29,6 +30,9 @@ enum Command {
     /// Camera calibration and pose measurement with an LED plate.
     #[command(subcommand)]
     Planar(planar::Command),
+    /// Laser eye-to-hand-workspace calibration (Hu & Chang 2012).
+    #[command(subcommand)]
+    Laser(laser::Command),
 }
 
 /// A failure, classified by exit status.
@@ -82,6 +86,7 @@ fn main() -> ExitCode {
         Command::Detect(args) => detect::run(&args),
         Command::Homography(args) => homography::run(&args),
         Command::Planar(cmd) => planar::run(&cmd),
+        Command::Laser(cmd) => laser::run(&cmd),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
