@@ -248,6 +248,55 @@ pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
+/// The right Jacobian of SO(3) at the rotation vector `v`:
+/// `exp(v + dv) = exp(v) exp(right_jacobian(v) dv)` to first order in `dv`.
+///
+/// `J_r(v) = I - (1 - cos a) / a^2 [v]x + (a - sin a) / a^3 [v]x^2` with `a = |v|`
+/// (Chirikjian 2011, vol. 2, eq. 10.86; Barfoot, "State estimation for robotics",
+/// eq. 7.77 in its right-Jacobian form). It maps an increment of a rotation-vector
+/// parameter to the local (body-frame) rotation it causes, which is what an on-manifold
+/// least-squares update `R exp(dw)` needs when the parameter is not at zero. The
+/// coefficients use their Taylor series below `a = 0.1`, so the result is accurate to
+/// rounding at every angle below pi.
+pub fn right_jacobian(v: &Vector3<f64>) -> Matrix3<f64> {
+    let a2 = v.norm_squared();
+    let a = a2.sqrt();
+    // (1 - cos a) / a^2 = 2 sin^2(a/2) / a^2 has no cancellation.
+    let c1 = if a < 0.1 {
+        0.5 - a2 / 24.0 + a2 * a2 / 720.0 - a2 * a2 * a2 / 40320.0
+    } else {
+        let s = (0.5 * a).sin();
+        2.0 * s * s / a2
+    };
+    let c2 = if a < 0.1 {
+        1.0 / 6.0 - a2 / 120.0 + a2 * a2 / 5040.0 - a2 * a2 * a2 / 362_880.0
+    } else {
+        (a - a.sin()) / (a2 * a)
+    };
+    let k = skew(v);
+    Matrix3::identity() - k * c1 + k * k * c2
+}
+
+/// Inverse of [`right_jacobian`]:
+/// `J_r^-1(v) = I + [v]x / 2 + (1 / a^2 - (1 + cos a) / (2 a sin a)) [v]x^2`, `a = |v|`.
+///
+/// `d log(R exp(dw)) / d dw = J_r^-1(log R)`: the derivative of a rotation-vector
+/// residual with respect to a local rotation increment. Singular at `a = 2 pi`; accurate
+/// for the angles in `[0, pi]` that [`rotation_vector_from_rotation`] returns (series
+/// below `a = 0.1`).
+pub fn right_jacobian_inverse(v: &Vector3<f64>) -> Matrix3<f64> {
+    let a2 = v.norm_squared();
+    let a = a2.sqrt();
+    let c = if a < 0.1 {
+        1.0 / 12.0 + a2 / 720.0 + a2 * a2 / 30240.0 + a2 * a2 * a2 / 1_209_600.0
+    } else {
+        // (1 + cos a) / sin a = cot(a / 2).
+        1.0 / a2 - 1.0 / ((0.5 * a).tan() * 2.0 * a)
+    };
+    let k = skew(v);
+    Matrix3::identity() + k * 0.5 + k * k * c
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -451,5 +500,47 @@ mod tests {
         let w = Vector3::new(0.3, 4.0, -1.0);
         assert!((skew(&v) * w - v.cross(&w)).norm() < 1e-15);
         assert!((skew(&v) + skew(&v).transpose()).norm() == 0.0);
+    }
+
+    #[test]
+    fn right_jacobians_match_finite_differences_and_invert() {
+        for v in [
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(1e-9, -2e-9, 5e-10),
+            Vector3::new(0.03, -0.05, 0.02),
+            Vector3::new(0.06, 0.05, -0.04),
+            Vector3::new(0.5, -1.0, 0.7),
+            Vector3::new(-2.0, 1.5, 1.0),
+        ] {
+            let jr = right_jacobian(&v);
+            let jri = right_jacobian_inverse(&v);
+            assert!((jr * jri - Matrix3::identity()).norm() < 1e-14, "{v:?}");
+            let r = rotation_from_rotation_vector(&v);
+            let h = 1e-6;
+            for c in 0..3 {
+                let mut dv = Vector3::zeros();
+                dv[c] = h;
+                let plus = rotation_from_rotation_vector(&(v + dv));
+                let minus = rotation_from_rotation_vector(&(v - dv));
+                // Local increments r^T exp(v +- dv), differenced.
+                let wp = rotation_vector_from_rotation(&(r.inverse() * plus));
+                let wm = rotation_vector_from_rotation(&(r.inverse() * minus));
+                let d = (wp - wm) / (2.0 * h);
+                assert!((d - jr.column(c)).norm() < 1e-8, "{v:?} column {c}");
+            }
+            // d log(R exp(dw)) / d dw = J_r^-1(log R).
+            for c in 0..3 {
+                let mut dw = Vector3::zeros();
+                dw[c] = h;
+                let plus = rotation_vector_from_rotation(&(r * rotation_from_rotation_vector(&dw)));
+                let minus =
+                    rotation_vector_from_rotation(&(r * rotation_from_rotation_vector(&-dw)));
+                let d = (plus - minus) / (2.0 * h);
+                assert!(
+                    (d - jri.column(c)).norm() < 1e-8,
+                    "{v:?} inverse column {c}"
+                );
+            }
+        }
     }
 }
