@@ -10,6 +10,9 @@
 //! - [`rotation`]: ZYX Euler angles, matrices, unit quaternions, rotation vectors.
 //! - [`rigid`]: weighted rigid fits in 2-D and 3-D (Horn's quaternion method, Kabsch/Umeyama).
 //! - [`lines`]: ray-plane intersection and least-squares triangulation of two skew lines.
+//! - [`pnp`]: camera pose from 3-D / 2-D correspondences (OpenCV `cv::solvePnP`,
+//!   `SOLVEPNP_ITERATIVE`): DLT or homography initialisation, then maximum-likelihood
+//!   Levenberg-Marquardt on the reprojection error with the pose covariance.
 //! - [`lsq`]: Levenberg-Marquardt with analytic Jacobians, robust losses, a termination
 //!   report and parameter covariance; a finite-difference Jacobian checker.
 //!
@@ -37,6 +40,7 @@ pub mod homography;
 pub mod lines;
 pub mod lsq;
 pub mod normalize;
+pub mod pnp;
 pub mod rigid;
 pub mod rotation;
 
