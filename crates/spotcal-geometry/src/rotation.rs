@@ -252,8 +252,8 @@ pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 /// `exp(v + dv) = exp(v) exp(right_jacobian(v) dv)` to first order in `dv`.
 ///
 /// `J_r(v) = I - (1 - cos a) / a^2 [v]x + (a - sin a) / a^3 [v]x^2` with `a = |v|`
-/// (Chirikjian 2011, vol. 2, eq. 10.86; Barfoot, "State estimation for robotics",
-/// eq. 7.77 in its right-Jacobian form). It maps an increment of a rotation-vector
+/// (see e.g. Chirikjian, "Stochastic models, information theory, and Lie groups",
+/// vol. 2, 2011; Barfoot, "State estimation for robotics", 2017). It maps an increment of a rotation-vector
 /// parameter to the local (body-frame) rotation it causes, which is what an on-manifold
 /// least-squares update `R exp(dw)` needs when the parameter is not at zero. The
 /// coefficients use their Taylor series below `a = 0.1`, so the result is accurate to
