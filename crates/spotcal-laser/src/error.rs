@@ -50,6 +50,16 @@ pub enum LaserError {
         /// Index of the offending element.
         index: usize,
     },
+    /// Two inputs that must have the same length do not.
+    #[error("length mismatch: {what} ({left} vs {right})")]
+    LengthMismatch {
+        /// Which inputs.
+        what: &'static str,
+        /// Length of the first.
+        left: usize,
+        /// Length of the second.
+        right: usize,
+    },
     /// An option is out of its valid range.
     #[error("invalid parameter {name}: {reason}")]
     InvalidParameter {

@@ -15,6 +15,9 @@
 //!   covariance.
 //! - [`plan`]: hand poses following the paper's procedure, for a planned data collection.
 //! - [`precision`]: standard deviations, and the Cramér-Rao bound of a planned design.
+//! - [`handeye`]: Dornaika & Horaud (1998) robot-world-hand-eye calibration `AX = YB`
+//!   (closed form, pose-residual and reprojection refinement): a general tool and the
+//!   paper's baseline.
 //!
 //! # Conventions
 //!
@@ -34,6 +37,7 @@ mod calibrate;
 pub mod closed_form;
 pub mod design;
 mod error;
+pub mod handeye;
 pub mod model;
 pub mod plan;
 mod plane_first;
