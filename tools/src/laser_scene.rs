@@ -26,7 +26,8 @@ pub fn paper_truth(rng: &mut ChaCha8Rng) -> Result<LaserParams, String> {
     let r = EulerZyx::from_degrees(-90.0, -10.0, -170.0).to_rotation();
     let base_from_camera = Isometry3::from_parts(Translation3::new(510.0, 151.0, 430.0), r.into());
     let u = Beam::direction_from_spherical(21.80f64.to_radians(), 53.39f64.to_radians());
-    let beam = Beam::new(u, Point3::new(0.0, -10.0, 30.0), OriginAxis::X).map_err(|e| e.to_string())?;
+    let beam =
+        Beam::new(u, Point3::new(0.0, -10.0, 30.0), OriginAxis::X).map_err(|e| e.to_string())?;
     let ax = rng.random_range(-5.0f64..5.0).to_radians();
     let ay = rng.random_range(-5.0f64..5.0).to_radians();
     let tilt = Rotation3::from_axis_angle(&Vector3::y_axis(), ay)
@@ -123,8 +124,10 @@ pub fn object_views(
             rng.random_range(-60.0..60.0),
             rng.random_range(-60.0..60.0),
         );
-        let cam_from_target = Isometry3::from_parts(Translation3::from(t), Rotation3::from_axis_angle(&axis, angle).into())
-            * nominal_cam_from_target;
+        let cam_from_target = Isometry3::from_parts(
+            Translation3::from(t),
+            Rotation3::from_axis_angle(&axis, angle).into(),
+        ) * nominal_cam_from_target;
         let base_from_ee = camera_from_base.inverse() * cam_from_target * ee_from_target.inverse();
         let mut pixels = Vec::with_capacity(object.len());
         let mut ok = true;
@@ -135,7 +138,10 @@ pub fn object_views(
             }
         }
         if ok {
-            out.push(ObjectView { base_from_ee, pixels });
+            out.push(ObjectView {
+                base_from_ee,
+                pixels,
+            });
         }
     }
     Ok(out)

@@ -26,6 +26,132 @@ enum Command {
     RenderLeds(LedArgs),
     /// Neumayr et al. 2011 tables 1-3 on renders: CSV and SVG into --out.
     StudyPlanar(StudyArgs),
+    /// Noise studies of the calibration methods.
+    #[command(subcommand)]
+    NoiseStudy(NoiseStudy),
+    /// Laser samples of the paper's simulation protocol: input for `spotcal laser calibrate`.
+    LaserSamples(LaserSamplesArgs),
+}
+
+#[derive(Subcommand)]
+enum NoiseStudy {
+    /// Hu & Chang 2012 figures 6 (error vs noise) and 7 (error vs samples), laser method
+    /// and Dornaika-Horaud, closed form and refined: DIR/fig6.{csv,svg}, DIR/fig7.{csv,svg}.
+    Laser(LaserStudyArgs),
+}
+
+#[derive(clap::Args)]
+struct LaserStudyArgs {
+    /// Trials per noise level (and per sample count).
+    #[arg(long, default_value_t = 100)]
+    trials: usize,
+    /// Noise levels FROM:TO:STEP, px per coordinate (figure 6).
+    #[arg(long, default_value = "0:1:0.1", value_name = "FROM:TO:STEP")]
+    noise: String,
+    /// Skip figure 7 (error vs number of samples).
+    #[arg(long)]
+    no_samples: bool,
+    /// Seed (ChaCha8).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn parse_range(s: &str) -> Result<(f64, f64, f64), String> {
+    let v: Vec<f64> = s
+        .split(':')
+        .map(|p| {
+            p.trim()
+                .parse::<f64>()
+                .map_err(|e| format!("--noise {s}: {e}"))
+        })
+        .collect::<Result<_, _>>()?;
+    match v[..] {
+        [a, b, c] if a.is_finite() && b.is_finite() && c > 0.0 && b >= a && a >= 0.0 => {
+            Ok((a, b, c))
+        }
+        _ => Err(format!(
+            "--noise {s}: expected FROM:TO:STEP with 0 <= FROM <= TO and STEP > 0"
+        )),
+    }
+}
+
+fn noise_study(cmd: &NoiseStudy) -> Result<(), String> {
+    use spotcal_tools::laser_study::{self, Sweep};
+    let NoiseStudy::Laser(a) = cmd;
+    if a.trials == 0 {
+        return Err("--trials must be at least 1".into());
+    }
+    let range = parse_range(&a.noise)?;
+    let mut runs = vec![(
+        Sweep::Noise,
+        "fig6",
+        laser_study::sweep_values(Sweep::Noise, range),
+    )];
+    if !a.no_samples {
+        runs.push((
+            Sweep::Samples,
+            "fig7",
+            laser_study::sweep_values(Sweep::Samples, range),
+        ));
+    }
+    for (sweep, name, values) in runs {
+        let rows = laser_study::run(sweep, &values, a.trials, a.seed, true)?;
+        laser_study::write(&rows, sweep, &a.out, name)?;
+        for r in &rows {
+            let crb = r.crb_ratio.map_or(String::new(), |c| {
+                format!("  rms/CRB R {:.3} T {:.3}", c[0], c[1])
+            });
+            println!(
+                "{name} x={:<6} {:<9} {:<12} R {:>8.4} %  T {:>8.4} %  ({}/{}){crb}",
+                r.x, r.method, r.stage, r.rotation_pct, r.translation_pct, r.ok, r.trials
+            );
+        }
+    }
+    eprintln!("noise-study laser: wrote {}", a.out.display());
+    Ok(())
+}
+
+#[derive(clap::Args)]
+struct LaserSamplesArgs {
+    /// Hand orientations (10 samples each).
+    #[arg(long, default_value_t = 5)]
+    orientations: usize,
+    /// Pixel noise per coordinate, px.
+    #[arg(long, default_value_t = 0.5)]
+    noise: f64,
+    /// Seed (ChaCha8).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder: samples.json, intrinsics.json, truth.json.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn laser_samples(a: &LaserSamplesArgs) -> Result<(), String> {
+    use spotcal_tools::laser_scene;
+    if !(a.noise >= 0.0) || !a.noise.is_finite() {
+        return Err(format!("--noise must be finite and >= 0, got {}", a.noise));
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
+    let camera = laser_scene::paper_camera()?;
+    let truth = laser_scene::paper_truth(&mut rng)?;
+    let samples = laser_scene::laser_samples(&camera, &truth, a.orientations, a.noise, &mut rng)?;
+    std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
+    let w = |name: &str, v: &serde_json::Value| {
+        io::write_json(v, Some(&a.out.join(name))).map_err(|e| e.to_string())
+    };
+    w("samples.json", &io::laser_samples_json(&samples))?;
+    w("intrinsics.json", &io::intrinsics_json(&camera))?;
+    w("truth.json", &io::laser_params_json(&truth))?;
+    eprintln!(
+        "laser-samples: {} samples in {}",
+        samples.len(),
+        a.out.display()
+    );
+    Ok(())
 }
 
 #[derive(clap::Args)]
@@ -266,6 +392,8 @@ fn main() -> ExitCode {
         Command::HomographyPairs(a) => homography_pairs(a),
         Command::RenderLeds(a) => render_leds(a),
         Command::StudyPlanar(a) => study_planar(a),
+        Command::NoiseStudy(c) => noise_study(c),
+        Command::LaserSamples(a) => laser_samples(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

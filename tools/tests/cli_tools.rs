@@ -119,3 +119,89 @@ fn render_leds_writes_image_truth_and_intrinsics_reproducibly() {
         );
     }
 }
+
+#[test]
+fn laser_noise_study_writes_both_figures_and_recovers_noise_free() {
+    let out = dir().join("laser-study");
+    let o = tools(&[
+        "noise-study",
+        "laser",
+        "--trials",
+        "3",
+        "--noise",
+        "0:0.5:0.5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["fig6.csv", "fig6.svg", "fig7.csv", "fig7.svg"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let csv = std::fs::read_to_string(out.join("fig6.csv")).unwrap();
+    // 2 noise levels x (2 methods x 2 stages) rows plus the header.
+    assert_eq!(csv.lines().count(), 9);
+    for line in csv.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let (noise, rot, trans): (f64, f64, f64) = (
+            f[0].parse().unwrap(),
+            f[3].parse().unwrap(),
+            f[4].parse().unwrap(),
+        );
+        assert_eq!(f[5], "3", "every trial produced an estimate: {line}");
+        if noise == 0.0 {
+            assert!(rot < 1e-6 && trans < 1e-6, "noise-free: {line}");
+        } else {
+            assert!(rot > 0.0 && trans > 0.0 && rot < 100.0, "{line}");
+        }
+    }
+    let fig7 = std::fs::read_to_string(out.join("fig7.csv")).unwrap();
+    assert_eq!(fig7.lines().count(), 1 + 10 * 4);
+    // Same seed, same bytes.
+    let again = dir().join("laser-study-2");
+    let o = tools(&[
+        "noise-study",
+        "laser",
+        "--trials",
+        "3",
+        "--noise",
+        "0:0.5:0.5",
+        "--no-samples",
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    assert_eq!(
+        std::fs::read(out.join("fig6.csv")).unwrap(),
+        std::fs::read(again.join("fig6.csv")).unwrap()
+    );
+    let bad = tools(&[
+        "noise-study",
+        "laser",
+        "--noise",
+        "1:0:0.1",
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+}
+
+#[test]
+fn laser_samples_are_valid_contract_input() {
+    let out = dir().join("laser-samples");
+    let o = tools(&[
+        "laser-samples",
+        "--noise",
+        "0.5",
+        "--seed",
+        "4",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = spotcal::io::read_laser_samples(&out.join("samples.json")).unwrap();
+    assert_eq!(s.len(), 50);
+    let cam = spotcal::io::read_intrinsics(&out.join("intrinsics.json")).unwrap();
+    let cal =
+        spotcal::laser::calibrate(&cam, &s, &spotcal::laser::CalibrationConfig::default()).unwrap();
+    assert!(cal.rms_px > 0.3 && cal.rms_px < 1.0, "rms {}", cal.rms_px);
+}

@@ -454,7 +454,9 @@ impl PnpProblem<'_> {
     fn pose(&self, x: &DVector<f64>) -> Isometry3<f64> {
         let (r, _) = self.rotation(x);
         // Re-orthonormalise through the quaternion: R_0 exp(w) is a rotation to rounding.
-        let q = UnitQuaternion::from_matrix(&r);
+        // (`from_matrix` iterates from the identity and can fail near 180 degrees.)
+        let q =
+            UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(r));
         Isometry3::from_parts(Translation3::new(x[3], x[4], x[5]), q)
     }
 }

@@ -11,7 +11,7 @@
 
 use nalgebra::{Isometry3, Matrix3, Point2, Point3, SMatrix, Translation3, Unit, Vector3};
 use spotcal_geometry::camera::Camera;
-use spotcal_geometry::rotation::{rotation_from_rotation_vector, skew};
+use spotcal_geometry::rotation::{right_jacobian, rotation_from_rotation_vector, skew};
 
 use crate::{LaserError, Result};
 
@@ -382,17 +382,6 @@ pub fn tangent_basis(u: &Unit<Vector3<f64>>) -> [Vector3<f64>; 2] {
     let e1 = u.cross(&helper).normalize();
     let e2 = u.cross(&e1);
     [e1, e2]
-}
-
-/// Right Jacobian of SO(3): `Exp(w + dw) ~ Exp(w) Exp(J_r(w) dw)`.
-pub(crate) fn right_jacobian(w: &Vector3<f64>) -> Matrix3<f64> {
-    let th2 = w.norm_squared();
-    let k = skew(w);
-    if th2 < 1e-16 {
-        return Matrix3::identity() - k * 0.5;
-    }
-    let th = th2.sqrt();
-    Matrix3::identity() - k * ((1.0 - th.cos()) / th2) + k * k * ((th - th.sin()) / (th2 * th))
 }
 
 /// The model at `reference` retracted by `delta`, with everything the per-sample

@@ -11,6 +11,8 @@ use spotcal_geometry::homography::Homography;
 use spotcal_geometry::nalgebra::{Matrix3, Point2};
 use thiserror::Error;
 
+mod handeye;
+pub use handeye::{handeye_json, handeye_poses_json, read_handeye_poses};
 mod laser;
 pub use laser::{
     ROTATION_FILE_TOLERANCE, laser_calibration_json, laser_params_json, laser_samples_json,

@@ -99,7 +99,14 @@ impl Parametrisation {
     pub fn transforms(&self, x: &DVector<f64>) -> HandEyeTransforms {
         let s = self.state(x);
         let iso = |r: &Matrix3<f64>, t: &Vector3<f64>| {
-            Isometry3::from_parts(Translation3::from(*t), UnitQuaternion::from_matrix(r))
+            // `from_matrix` iterates from the identity and can land on the wrong
+            // quaternion for rotations near 180 degrees; the closed form cannot.
+            Isometry3::from_parts(
+                Translation3::from(*t),
+                UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(
+                    *r,
+                )),
+            )
         };
         HandEyeTransforms::new(iso(&s.ry, &s.ty), iso(&s.rx, &s.tx))
     }

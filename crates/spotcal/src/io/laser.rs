@@ -28,13 +28,19 @@ impl RigidEntry {
         let m = Matrix3::new(
             r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
         );
-        if m.iter().chain(self.translation.iter()).any(|v| !v.is_finite()) {
+        if m.iter()
+            .chain(self.translation.iter())
+            .any(|v| !v.is_finite())
+        {
             return Err(field_err(path, field, "not finite"));
         }
         let rot = rotation_from_matrix(&m, ROTATION_FILE_TOLERANCE)
             .map_err(|e| field_err(path, &format!("{field}.rotation"), e))?;
         let t = self.translation;
-        Ok(Isometry3::from_parts(Translation3::new(t[0], t[1], t[2]), rot.into()))
+        Ok(Isometry3::from_parts(
+            Translation3::new(t[0], t[1], t[2]),
+            rot.into(),
+        ))
     }
 }
 
@@ -65,9 +71,15 @@ pub fn read_laser_samples(path: &Path) -> Result<Vec<Sample>, IoError> {
         .iter()
         .enumerate()
         .map(|(i, s)| {
-            let pose = s.base_from_ee.to_isometry(path, &format!("samples[{i}].base_from_ee"))?;
+            let pose = s
+                .base_from_ee
+                .to_isometry(path, &format!("samples[{i}].base_from_ee"))?;
             if s.pixel.iter().any(|v| !v.is_finite()) {
-                return Err(field_err(path, &format!("samples[{i}].pixel"), "not finite"));
+                return Err(field_err(
+                    path,
+                    &format!("samples[{i}].pixel"),
+                    "not finite",
+                ));
             }
             Ok(Sample::new(pose, Point2::new(s.pixel[0], s.pixel[1])))
         })

@@ -70,9 +70,9 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
         },
         OutliersArg::None => OutlierRule::None,
         OutliersArg::KeepBest => OutlierRule::KeepBest {
-            count: a.keep.ok_or_else(|| {
-                Failure::Input("--outliers keep-best needs --keep N".into())
-            })?,
+            count: a
+                .keep
+                .ok_or_else(|| Failure::Input("--outliers keep-best needs --keep N".into()))?,
         },
     };
     let mut cfg = CalibrationConfig::default().outliers(rule);

@@ -5,6 +5,7 @@
 //! stderr for an error, never a panic.
 
 mod detect;
+mod handeye;
 mod homography;
 mod laser;
 mod planar;
@@ -33,6 +34,8 @@ enum Command {
     /// Laser eye-to-hand-workspace calibration (Hu & Chang 2012).
     #[command(subcommand)]
     Laser(laser::Command),
+    /// Robot-world-hand-eye calibration AX = YB (Dornaika & Horaud 1998).
+    Handeye(handeye::Args),
 }
 
 /// A failure, classified by exit status.
@@ -87,6 +90,7 @@ fn main() -> ExitCode {
         Command::Homography(args) => homography::run(&args),
         Command::Planar(cmd) => planar::run(&cmd),
         Command::Laser(cmd) => laser::run(&cmd),
+        Command::Handeye(args) => handeye::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
