@@ -12,5 +12,6 @@
 pub mod laser_scene;
 pub mod laser_study;
 pub mod led_scene;
+pub mod pdtpm_sim;
 pub mod planar_study;
 pub mod plane_scene;

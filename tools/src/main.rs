@@ -31,6 +31,104 @@ enum Command {
     NoiseStudy(NoiseStudy),
     /// Laser samples of the paper's simulation protocol: input for `spotcal laser calibrate`.
     LaserSamples(LaserSamplesArgs),
+    /// PDTPM kinematic calibration study: DK accuracy on held-out poses before and after,
+    /// IK residuals vs implicit model, random vs greedy pose selection: CSV + SVG.
+    StudyPdtpm(PdtpmStudyArgs),
+    /// A simulated PDTPM's measurements (quantised readings, noisy measured poses): input
+    /// for `spotcal pdtpm calibrate`, with the nominal and true geometries.
+    PdtpmMeasurements(PdtpmMeasurementsArgs),
+}
+
+#[derive(clap::Args)]
+struct PdtpmMeasurementsArgs {
+    /// Measured poses.
+    #[arg(long, default_value_t = 40)]
+    poses: usize,
+    /// Seed (ChaCha8).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder: nominal.json, truth.json, measurements.json, held_out.json.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn pdtpm_measurements(a: &PdtpmMeasurementsArgs) -> Result<(), String> {
+    use spotcal::kinematics::calibration::CalibrationConfig;
+    use spotcal_tools::pdtpm_sim;
+    let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
+    let truth = pdtpm_sim::true_geometry(&mut rng)?;
+    let poses = pdtpm_sim::commanded_poses(&mut rng, a.poses)?;
+    let data = pdtpm_sim::measure(
+        &truth,
+        &poses,
+        CalibrationConfig::default().pose_std,
+        &mut rng,
+    )?;
+    let held = pdtpm_sim::commanded_poses(&mut rng, 20)?;
+    let held_data = pdtpm_sim::measure(&truth, &held, [0.0; 3], &mut rng)?;
+    std::fs::create_dir_all(&a.out).map_err(|e| format!("{}: {e}", a.out.display()))?;
+    let w = |name: &str, v: &serde_json::Value| {
+        io::write_json(v, Some(&a.out.join(name))).map_err(|e| e.to_string())
+    };
+    w(
+        "nominal.json",
+        &io::geometry_json(&spotcal::kinematics::nominal()),
+    )?;
+    w("truth.json", &io::geometry_json(&truth))?;
+    w("measurements.json", &io::measurements_json(&data))?;
+    w("held_out.json", &io::measurements_json(&held_data))?;
+    eprintln!(
+        "pdtpm-measurements: {} measurements in {}",
+        data.len(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+#[derive(clap::Args)]
+struct PdtpmStudyArgs {
+    /// Trials (each a new true geometry).
+    #[arg(long, default_value_t = 20)]
+    trials: usize,
+    /// Measured poses per calibration.
+    #[arg(long, default_value_t = 40)]
+    poses: usize,
+    /// Seed (ChaCha8).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn study_pdtpm(a: &PdtpmStudyArgs) -> Result<(), String> {
+    use spotcal_tools::pdtpm_sim;
+    if a.trials == 0 || a.poses < 7 {
+        return Err("--trials >= 1 and --poses >= 7".into());
+    }
+    let rows = pdtpm_sim::run(a.seed, a.trials, a.poses)?;
+    pdtpm_sim::write(&rows, &a.out)?;
+    println!(
+        "method              selection  held-out DK error (mean of trials): before mean/max mm, rad -> after mean/max mm, rad | cond O1"
+    );
+    for r in pdtpm_sim::summary(&rows) {
+        let (m, s, b, af, cond, o1) = (r.method, r.selection, r.before, r.after, r.condition, r.o1);
+        println!(
+            "{m:<19} {s:<9} {:.4}/{:.4} mm {:.2e}/{:.2e} rad -> {:.5}/{:.5} mm {:.2e}/{:.2e} rad (x{:.0} / x{:.0}) | {cond:.0} {o1:.3e}",
+            b[0],
+            b[1],
+            b[2],
+            b[3],
+            af[0],
+            af[1],
+            af[2],
+            af[3],
+            b[0] / af[0],
+            b[1] / af[1]
+        );
+    }
+    eprintln!("study-pdtpm: wrote {}", a.out.display());
+    Ok(())
 }
 
 #[derive(Subcommand)]
@@ -394,6 +492,8 @@ fn main() -> ExitCode {
         Command::StudyPlanar(a) => study_planar(a),
         Command::NoiseStudy(c) => noise_study(c),
         Command::LaserSamples(a) => laser_samples(a),
+        Command::StudyPdtpm(a) => study_pdtpm(a),
+        Command::PdtpmMeasurements(a) => pdtpm_measurements(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -205,3 +205,47 @@ fn laser_samples_are_valid_contract_input() {
         spotcal::laser::calibrate(&cam, &s, &spotcal::laser::CalibrationConfig::default()).unwrap();
     assert!(cal.rms_px > 0.3 && cal.rms_px < 1.0, "rms {}", cal.rms_px);
 }
+
+#[test]
+fn pdtpm_study_and_measurements() {
+    let out = dir().join("pdtpm-study");
+    let o = tools(&[
+        "study-pdtpm",
+        "--trials",
+        "3",
+        "--poses",
+        "30",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("pdtpm.csv")).unwrap();
+    // 3 trials x 2 selections x 4 models.
+    assert_eq!(csv.lines().count(), 1 + 24);
+    for line in csv.lines().skip(1) {
+        let f: Vec<f64> = line
+            .split(',')
+            .skip(3)
+            .map(|x| x.parse().unwrap())
+            .collect();
+        // Mean and max held-out position error fall by at least 20x; rank 18.
+        assert!(f[0] / f[4] > 20.0 && f[1] / f[5] > 20.0, "{line}");
+        assert_eq!(f[8], 18.0);
+    }
+    assert!(out.join("pdtpm.svg").exists());
+    let m = dir().join("pdtpm-data");
+    let o = tools(&[
+        "pdtpm-measurements",
+        "--seed",
+        "3",
+        "--out",
+        m.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let nominal = spotcal::io::read_geometry(&m.join("nominal.json")).unwrap();
+    let data = spotcal::io::read_measurements(&m.join("measurements.json")).unwrap();
+    assert_eq!(data.len(), 40);
+    let cal =
+        spotcal::kinematics::calibration::calibrate(&nominal, &data, &Default::default()).unwrap();
+    assert!(cal.rms_after.readings < cal.rms_before.readings / 20.0);
+}

@@ -30,6 +30,10 @@ use crate::geometry::{Geometry, PARAM_COUNT, PARAMS_PER_LEG, cross};
 use crate::ik::{self, perp, rot};
 use crate::{KinematicsError, Result};
 
+/// Fewer measurements than this cannot determine the 18 identifiable parameters of the
+/// full model (3 residuals each).
+pub const MIN_MEASUREMENTS: usize = 7;
+
 /// One calibration measurement.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
@@ -83,6 +87,10 @@ pub struct CalibrationConfig {
     pub rank_tolerance: f64,
     /// Levenberg-Marquardt iterations. Default 100.
     pub max_iterations: usize,
+    /// Whiten the residuals with their covariance (default true). Unweighted, the IK
+    /// residuals are in steps and the implicit ones in mm, and the covariance is scaled
+    /// by the estimated variance factor.
+    pub weighted: bool,
 }
 
 impl Default for CalibrationConfig {
@@ -93,6 +101,7 @@ impl Default for CalibrationConfig {
             pose_std: [0.002, 0.002, 2e-5],
             rank_tolerance: 1e-8,
             max_iterations: 100,
+            weighted: true,
         }
     }
 }
@@ -111,6 +120,11 @@ impl CalibrationConfig {
     /// Set the default pose noise.
     pub fn pose_std(mut self, s: [f64; 3]) -> Self {
         self.pose_std = s;
+        self
+    }
+    /// Weight by the residual covariance (true) or not.
+    pub fn weighted(mut self, w: bool) -> Self {
+        self.weighted = w;
         self
     }
     /// Set the rank tolerance.
@@ -187,8 +201,8 @@ fn linearise(g: &Geometry, m: &Measurement, method: Method) -> Result<Linearised
                 let gb = rmat.transpose() * gw;
                 let dq_dpsi = (cross(&w, &jrv) - q * cross(&u, &jrv)) / d;
                 let dq = [-gw.x, -gw.y, dq_dtheta, gb.x, gb.y, dq_dpsi];
-                for c in 0..6 {
-                    out.dp[i][c] = -dq[c] / k;
+                for (c, v) in dq.iter().enumerate() {
+                    out.dp[i][c] = -v / k;
                 }
                 out.dp[i][6] = (q - l.offset) / (k * k);
                 out.dp[i][7] = 1.0 / k;
@@ -284,6 +298,9 @@ fn weights_at(
     data: &[Measurement],
     cfg: &CalibrationConfig,
 ) -> Result<Vec<Matrix3<f64>>> {
+    if !cfg.weighted {
+        return Ok(vec![Matrix3::identity(); data.len()]);
+    }
     data.iter()
         .map(|m| {
             let lin = linearise(g, m, cfg.method)?;
@@ -570,6 +587,12 @@ pub fn calibrate(
     data: &[Measurement],
     config: &CalibrationConfig,
 ) -> Result<KinematicCalibration> {
+    if data.len() < MIN_MEASUREMENTS {
+        return Err(KinematicsError::NotEnoughPoints {
+            needed: MIN_MEASUREMENTS,
+            got: data.len(),
+        });
+    }
     let ident = identify(nominal, data, config)?;
     let n = ident.selected.len();
     if n == 0 {
@@ -601,7 +624,14 @@ pub fn calibrate(
             .max_iterations(config.max_iterations)
             .solve(&problem, x0)?;
         g = problem.geometry(&report.params)?;
-        let cov = report.unscaled_covariance()?;
+        // Invert J^T J with its columns scaled to a unit diagonal: the raw parameters
+        // mix mm, rad and mm/step, so the unscaled matrix spans ~14 decades.
+        let inv = scaled_inverse(&report.jtj)?;
+        let cov = if config.weighted {
+            inv
+        } else {
+            inv * report.variance_factor()?
+        };
         let std: Vec<f64> = (0..n).map(|k| cov[(k, k)].max(0.0).sqrt()).collect();
         let dof = (3 * data.len() - n) as f64;
         let normalised = (report.residuals.norm_squared() / dof).sqrt();
@@ -628,6 +658,22 @@ pub fn calibrate(
         iterations,
         converged,
     })
+}
+
+/// `(J^T J)^-1` through the unit-diagonal scaling `D^-1 (D^-1 A D^-1)^-1 D^-1`.
+fn scaled_inverse(a: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    let n = a.nrows();
+    let d: Vec<f64> = (0..n).map(|i| a[(i, i)].max(0.0).sqrt()).collect();
+    if d.iter().any(|v| !(*v > 0.0)) {
+        return Err(KinematicsError::Degenerate {
+            reason: "a selected parameter has no effect".into(),
+        });
+    }
+    let s = DMatrix::from_fn(n, n, |i, j| a[(i, j)] / (d[i] * d[j]));
+    let inv = s.try_inverse().ok_or_else(|| KinematicsError::Degenerate {
+        reason: "the identified parameters are not independent".into(),
+    })?;
+    Ok(DMatrix::from_fn(n, n, |i, j| inv[(i, j)] / (d[i] * d[j])))
 }
 
 /// How [`select_poses`] scores a design.

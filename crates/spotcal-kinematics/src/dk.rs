@@ -2,18 +2,18 @@
 //! Angeles 1993; `shared/spec/methods.md` section 3).
 //!
 //! With `n_i` the unit normal of rail i and `d_i = n_i . B_i`, the nut point must lie on
-//! the rail: `n_i . R^T (P_i - t) = d_i`, i.e. `cos(phi) n_i.P_i + sin(phi) (n_i x P_i)
-//! - n_i . X = d_i` with `X = R^T t`: linear in `(cos phi, sin phi, X)`. A left null vector
-//! `w` of the 3 x 2 matrix of normals eliminates X and leaves `alpha cos phi + beta sin phi
-//! = gamma`: `phi = atan2(beta, alpha) +- acos(gamma / rho)`, `rho = |(alpha, beta)|`. Two
-//! assembly modes, one at a direct-kinematic singularity (`|gamma| = rho`), none when the
-//! readings are unreachable.
+//! the rail, `n_i . R^T (P_i - t) = d_i`, that is
+//! `cos(phi) (n_i . P_i) + sin(phi) (n_i x P_i) - n_i . X = d_i` with `X = R^T t`:
+//! linear in `(cos phi, sin phi, X)`. A left null vector `w` of the 3 x 2 matrix of
+//! normals eliminates X and leaves `alpha cos phi + beta sin phi = gamma`, so
+//! `phi = atan2(beta, alpha) +/- acos(gamma / rho)` with `rho = |(alpha, beta)|`: two
+//! assembly modes, one at a direct-kinematic singularity (`|gamma| = rho`), none when
+//! the readings are unreachable.
 
 use nalgebra::{Matrix3x2, Vector2, Vector3};
 use spotcal_planar::PlanarPose;
 
 use crate::geometry::{Geometry, cross};
-use crate::ik::rot;
 use crate::{KinematicsError, Result};
 
 /// `|gamma / rho|` within this of 1 is a double root: one solution is returned.
@@ -41,12 +41,92 @@ pub struct DkSolution {
     pub mode: AssemblyMode,
 }
 
+/// Zero, one or two direct-kinematic solutions, without a heap allocation. Derefs to a
+/// slice; iterate with `iter()` or by value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DkSolutions {
+    len: usize,
+    items: [Option<DkSolution>; 2],
+}
+
+impl DkSolutions {
+    fn none() -> Self {
+        Self {
+            len: 0,
+            items: [None, None],
+        }
+    }
+    fn one(a: DkSolution) -> Self {
+        Self {
+            len: 1,
+            items: [Some(a), None],
+        }
+    }
+    fn two(a: DkSolution, b: DkSolution) -> Self {
+        Self {
+            len: 2,
+            items: [Some(a), Some(b)],
+        }
+    }
+    /// The solutions as a vector.
+    pub fn to_vec(&self) -> Vec<DkSolution> {
+        self.iter().copied().collect()
+    }
+    /// Iterate over the solutions.
+    pub fn iter(&self) -> impl Iterator<Item = &DkSolution> {
+        self.items[..self.len].iter().flatten()
+    }
+    /// Number of solutions (0, 1 or 2).
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    /// No solution (unreachable readings).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    /// The i-th solution.
+    pub fn get(&self, i: usize) -> Option<&DkSolution> {
+        self.items
+            .get(i)
+            .and_then(|x| x.as_ref())
+            .filter(|_| i < self.len)
+    }
+}
+
+impl std::ops::Index<usize> for DkSolutions {
+    type Output = DkSolution;
+    /// Panics if `i >= len()`, like a slice.
+    fn index(&self, i: usize) -> &DkSolution {
+        match self.get(i) {
+            Some(s) => s,
+            None => panic!("DkSolutions index {i} out of range (len {})", self.len),
+        }
+    }
+}
+
+impl IntoIterator for DkSolutions {
+    type Item = DkSolution;
+    type IntoIter = std::iter::Flatten<std::array::IntoIter<Option<DkSolution>, 2>>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.items.into_iter().flatten()
+    }
+}
+
+impl<'a> IntoIterator for &'a DkSolutions {
+    type Item = &'a DkSolution;
+    type IntoIter = std::iter::Flatten<std::slice::Iter<'a, Option<DkSolution>>>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.items.iter().flatten()
+    }
+}
+
 /// The scalar equation `alpha cos phi + beta sin phi = gamma` and what recovers X.
 pub(crate) struct Reduced {
     pub alpha: f64,
     pub beta: f64,
     pub gamma: f64,
-    normals: Matrix3x2<f64>,
+    /// `(N^T N)^-1 N^T`, the least-squares solver of `N X = rhs` (None: parallel rails).
+    solver: Option<nalgebra::Matrix2x3<f64>>,
     a: Vector3<f64>,
     b: Vector3<f64>,
     d: Vector3<f64>,
@@ -73,11 +153,14 @@ pub(crate) fn reduce(geometry: &Geometry, q: &[f64; 3]) -> Result<Reduced> {
             reason: "the rails are parallel: the pose is not determined".into(),
         });
     }
+    let solver = (normals.transpose() * normals)
+        .try_inverse()
+        .map(|inv| inv * normals.transpose());
     Ok(Reduced {
+        solver,
         alpha: w.dot(&a),
         beta: w.dot(&b),
         gamma: w.dot(&d),
-        normals,
         a,
         b,
         d,
@@ -90,18 +173,17 @@ impl Reduced {
         self.gamma.abs() / self.alpha.hypot(self.beta)
     }
 
-    fn pose(&self, phi: f64, mode: AssemblyMode) -> Result<DkSolution> {
-        let (s, c) = phi.sin_cos();
+    fn pose(&self, c: f64, s: f64, mode: AssemblyMode) -> Result<DkSolution> {
+        let phi = s.atan2(c);
         // N X = c a + s b - d, least squares over the three legs.
         let rhs = self.a * c + self.b * s - self.d;
-        let ntn = self.normals.transpose() * self.normals;
-        let x = ntn
-            .try_inverse()
-            .map(|inv| inv * self.normals.transpose() * rhs)
+        let x = self
+            .solver
+            .map(|m| m * rhs)
             .ok_or_else(|| KinematicsError::Degenerate {
                 reason: "the rails are parallel: the translation is not determined".into(),
             })?;
-        let t = rot(phi) * Vector2::new(x.x, x.y);
+        let t = Vector2::new(c * x.x - s * x.y, s * x.x + c * x.y);
         let pose = PlanarPose::new(t.x, t.y, phi).map_err(|e| KinematicsError::Degenerate {
             reason: e.to_string(),
         })?;
@@ -127,7 +209,7 @@ pub fn orientation_equation(geometry: &Geometry, q: &[f64; 3]) -> Result<[f64; 3
 /// # Errors
 /// [`KinematicsError::NonFinite`] for non-finite input; [`KinematicsError::Degenerate`]
 /// if the geometry's rails are parallel.
-pub fn direct_q(geometry: &Geometry, q: &[f64; 3]) -> Result<Vec<DkSolution>> {
+pub fn direct_q(geometry: &Geometry, q: &[f64; 3]) -> Result<DkSolutions> {
     if let Some(i) = q.iter().position(|v| !v.is_finite()) {
         return Err(KinematicsError::NonFinite {
             what: "joint value",
@@ -135,35 +217,46 @@ pub fn direct_q(geometry: &Geometry, q: &[f64; 3]) -> Result<Vec<DkSolution>> {
         });
     }
     let red = reduce(geometry, q)?;
-    let rho = red.alpha.hypot(red.beta);
+    // sqrt instead of hypot: these are far from overflow, and hypot costs ~10 ns.
+    let rho = (red.alpha * red.alpha + red.beta * red.beta).sqrt();
     if !(rho > 0.0) {
+        if red.gamma != 0.0 {
+            return Ok(DkSolutions::none());
+        }
         return Err(KinematicsError::Degenerate {
             reason: "the orientation is not determined by these joint values".into(),
         });
     }
     let ratio = red.gamma / rho;
-    let base = red.beta.atan2(red.alpha);
+    // (cos phi, sin phi) = r e +- sqrt(1 - r^2) J e with e = (alpha, beta) / rho and
+    // r = gamma / rho: the same roots as atan2(beta, alpha) +- acos(r), without the
+    // inverse trigonometric functions.
+    let (ex, ey) = (red.alpha / rho, red.beta / rho);
     if (ratio.abs() - 1.0).abs() <= DOUBLE_ROOT_TOLERANCE {
-        return Ok(vec![red.pose(
-            base + ratio.clamp(-1.0, 1.0).acos(),
+        let r = ratio.signum();
+        return Ok(DkSolutions::one(red.pose(
+            r * ex,
+            r * ey,
             AssemblyMode::Singular,
-        )?]);
+        )?));
     }
     if ratio.abs() > 1.0 {
-        return Ok(Vec::new());
+        return Ok(DkSolutions::none());
     }
-    let delta = ratio.acos();
-    Ok(vec![
-        red.pose(base + delta, AssemblyMode::Plus)?,
-        red.pose(base - delta, AssemblyMode::Minus)?,
-    ])
+    let h = (1.0 - ratio * ratio).sqrt();
+    let (cx, cy) = (ratio * ex, ratio * ey);
+    // +acos: rotate e by +delta: r e + h J e.
+    Ok(DkSolutions::two(
+        red.pose(cx - h * ey, cy + h * ex, AssemblyMode::Plus)?,
+        red.pose(cx + h * ey, cy - h * ex, AssemblyMode::Minus)?,
+    ))
 }
 
 /// Direct kinematics from motor readings (`q = scale * reading + offset`).
 ///
 /// # Errors
 /// As [`direct_q`].
-pub fn direct(geometry: &Geometry, readings: &[f64; 3]) -> Result<Vec<DkSolution>> {
+pub fn direct(geometry: &Geometry, readings: &[f64; 3]) -> Result<DkSolutions> {
     if let Some(i) = readings.iter().position(|v| !v.is_finite()) {
         return Err(KinematicsError::NonFinite {
             what: "reading",

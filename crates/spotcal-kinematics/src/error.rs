@@ -16,9 +16,9 @@ pub enum KinematicsError {
     },
     /// An invalid geometry (zero direction, non-finite value, degenerate triangle, zero
     /// scale).
-    #[error("invalid geometry: leg {leg}: {reason}")]
+    #[error("invalid geometry: leg {}: {reason}", leg + 1)]
     InvalidGeometry {
-        /// The leg (0-based).
+        /// The leg, 0-based (messages count legs from 1, as the parameter names do).
         leg: usize,
         /// What is wrong.
         reason: String,

@@ -31,7 +31,7 @@ pub mod ik;
 pub mod singular;
 pub mod workspace;
 
-pub use dk::{AssemblyMode, DkSolution, direct, direct_nearest};
+pub use dk::{AssemblyMode, DkSolution, DkSolutions, direct, direct_nearest};
 pub use error::{KinematicsError, Result};
 pub use geometry::{Geometry, Leg, Line2};
 pub use ik::{JointValues, inverse};

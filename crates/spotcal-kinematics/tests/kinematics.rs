@@ -1,4 +1,4 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::needless_range_loop)]
 //! Round trips, both assembly modes, singularities, workspace (property tests on random
 //! valid geometries).
 

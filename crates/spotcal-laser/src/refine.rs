@@ -104,10 +104,7 @@ pub(crate) fn refine_subset(
         // A relative cost change of 1e-10 leaves a parameter error of ~1e-4 standard
         // deviations; tighter tolerances only add iterations.
         .step_tolerance(1e-12)
-        .cost_tolerance(1e-10)
-        // The 13 parameters are strongly correlated (condition number ~1e8 after
-        // scaling): a large initial damping would cost ~log3(1e4) extra iterations.
-        .initial_damping(1e-9);
+        .cost_tolerance(1e-10);
     let report = lm.solve(&problem, DVector::zeros(PARAMETER_COUNT))?;
     let params = start.retract(&delta_of(&report.params))?;
     Ok(Refined {

@@ -18,6 +18,10 @@ pub use laser::{
     ROTATION_FILE_TOLERANCE, laser_calibration_json, laser_params_json, laser_samples_json,
     read_laser_samples, rigid_json,
 };
+mod pdtpm;
+pub use pdtpm::{
+    geometry_json, kinematic_calibration_json, measurements_json, read_geometry, read_measurements,
+};
 
 /// Errors reading or writing contract files.
 #[derive(Debug, Error)]

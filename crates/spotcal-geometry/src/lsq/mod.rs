@@ -77,7 +77,7 @@ pub struct LevenbergMarquardt {
     pub cost_tolerance: f64,
     /// Stop when `max |J^T r| <= gradient_tolerance`. Default 1e-14.
     pub gradient_tolerance: f64,
-    /// Initial damping relative to the largest diagonal of `J^T J`. Default 1e-4.
+    /// Initial damping `mu` of the scaled system `J^T J + mu diag(J^T J)`. Default 1e-4.
     pub initial_damping: f64,
     /// Robust loss on block norms. Default [`Loss::Squared`].
     pub loss: Loss,
@@ -277,8 +277,11 @@ impl LevenbergMarquardt {
                 d.map(|v| v.max(floor))
             };
             if mu < 0.0 {
-                mu = self.initial_damping * diag.amax();
-                mu = mu.max(f64::MIN_POSITIVE);
+                // The damping term is mu * diag(J^T J) (Marquardt's scaling), so mu is
+                // dimensionless: scaling it by the largest diagonal as well (Nielsen's
+                // rule for the unscaled mu * I) would damp every parameter with a small
+                // diagonal by that ratio, 1e6 and more for mixed units.
+                mu = self.initial_damping.max(f64::MIN_POSITIVE);
             }
             // Inner loop: increase damping until a step lowers the cost.
             let outcome = loop {

@@ -8,6 +8,7 @@ mod detect;
 mod handeye;
 mod homography;
 mod laser;
+mod pdtpm;
 mod planar;
 
 use std::process::ExitCode;
@@ -36,6 +37,9 @@ enum Command {
     Laser(laser::Command),
     /// Robot-world-hand-eye calibration AX = YB (Dornaika & Horaud 1998).
     Handeye(handeye::Args),
+    /// PDTPM inverse and direct kinematics and kinematic calibration.
+    #[command(subcommand)]
+    Pdtpm(pdtpm::Command),
 }
 
 /// A failure, classified by exit status.
@@ -91,6 +95,7 @@ fn main() -> ExitCode {
         Command::Planar(cmd) => planar::run(&cmd),
         Command::Laser(cmd) => laser::run(&cmd),
         Command::Handeye(args) => handeye::run(&args),
+        Command::Pdtpm(cmd) => pdtpm::run(&cmd),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
