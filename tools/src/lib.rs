@@ -9,6 +9,7 @@
 //! As the facade: mm, radians, pixels with the top-left pixel centre at (0, 0), frames
 //! `a_from_b`.
 
+pub mod demo;
 pub mod laser_scene;
 pub mod laser_study;
 pub mod led_scene;

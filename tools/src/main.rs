@@ -20,6 +20,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The end-to-end demo: simulated PDTPM, camera calibration, pose measurement,
+    /// kinematic calibration, laser calibration; everything written under --out.
+    Demo(DemoArgs),
     /// Point pairs of a camera viewing a plane: input for `spotcal homography`.
     HomographyPairs(PairsArgs),
     /// Render the LED plate at a pose as a camera sees it, with ground truth.
@@ -128,6 +131,48 @@ fn study_pdtpm(a: &PdtpmStudyArgs) -> Result<(), String> {
         );
     }
     eprintln!("study-pdtpm: wrote {}", a.out.display());
+    Ok(())
+}
+
+#[derive(clap::Args)]
+struct DemoArgs {
+    /// Seed (ChaCha8).
+    #[arg(long, default_value_t = 2011)]
+    seed: u64,
+    /// Measured poses for the kinematic calibration.
+    #[arg(long, default_value_t = 40)]
+    poses: usize,
+    /// Held-out poses for the accuracy table.
+    #[arg(long, default_value_t = 30)]
+    held_out: usize,
+    /// Do not write the rendered images.
+    #[arg(long)]
+    no_images: bool,
+    /// Output folder.
+    #[arg(long, default_value = "spotcal-demo")]
+    out: PathBuf,
+}
+
+fn demo(a: &DemoArgs) -> Result<(), String> {
+    use spotcal_tools::demo;
+    if a.poses < 7 || a.held_out == 0 {
+        return Err("--poses >= 7 and --held-out >= 1".into());
+    }
+    let mut cfg = demo::DemoConfig::default();
+    cfg.seed = a.seed;
+    cfg.poses = a.poses;
+    cfg.held_out = a.held_out;
+    cfg.images = !a.no_images;
+    let t = std::time::Instant::now();
+    let report = demo::run(&cfg, &a.out)?;
+    print!("{}", demo::format(&report));
+    println!(
+        "
+Wrote {} files under {} in {:.1} s.",
+        report.files.len() + if cfg.images { a.poses + 1 } else { 0 },
+        a.out.display(),
+        t.elapsed().as_secs_f64()
+    );
     Ok(())
 }
 
@@ -487,6 +532,7 @@ fn main() -> ExitCode {
         }
     };
     let result = match &cli.command {
+        Command::Demo(a) => demo(a),
         Command::HomographyPairs(a) => homography_pairs(a),
         Command::RenderLeds(a) => render_leds(a),
         Command::StudyPlanar(a) => study_planar(a),
