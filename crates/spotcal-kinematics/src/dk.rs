@@ -290,3 +290,23 @@ pub fn direct_nearest(
         .map(|s| s.pose)
         .min_by(|x, y| dist(x).total_cmp(&dist(y))))
 }
+
+/// `d (a, b, phi) / d readings` (3 x 3) at a pose: the inverse of
+/// [`crate::ik::jacobian`].
+///
+/// # Errors
+/// [`KinematicsError::Singular`] at a leg singularity; [`KinematicsError::Degenerate`] at
+/// a direct-kinematic singularity (the IK Jacobian is not invertible there).
+pub fn jacobian(geometry: &Geometry, pose: &PlanarPose) -> Result<nalgebra::Matrix3<f64>> {
+    let j = crate::ik::jacobian(geometry, pose)?;
+    // Relative determinant: the product of the columns' norms bounds |det|.
+    let scale = j.column(0).norm() * j.column(1).norm() * j.column(2).norm();
+    if !(j.determinant().abs() > 1e-12 * scale) {
+        return Err(KinematicsError::Degenerate {
+            reason: "the pose is at a direct-kinematic singularity".into(),
+        });
+    }
+    j.try_inverse().ok_or_else(|| KinematicsError::Degenerate {
+        reason: "the pose is at a direct-kinematic singularity".into(),
+    })
+}

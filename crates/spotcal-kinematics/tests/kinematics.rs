@@ -242,3 +242,36 @@ fn nominal_is_valid() {
     let j = inverse(&g, &PlanarPose::new(0.0, 700.0, 0.0).unwrap()).unwrap();
     assert_eq!(direct(&g, &j.readings).unwrap().len(), 2);
 }
+
+#[test]
+fn dk_jacobian_is_the_inverse_and_matches_differences() {
+    let g = nominal();
+    let p = PlanarPose::new(10.0, 710.0, 0.12).unwrap();
+    let jd = spotcal_kinematics::dk::jacobian(&g, &p).unwrap();
+    let m = inverse(&g, &p).unwrap().readings;
+    for c in 0..3 {
+        let h = 1e-3;
+        let (mut a, mut b) = (m, m);
+        a[c] += h;
+        b[c] -= h;
+        let pa = spotcal_kinematics::direct_nearest(&g, &a, &p)
+            .unwrap()
+            .unwrap();
+        let pb = spotcal_kinematics::direct_nearest(&g, &b, &p)
+            .unwrap()
+            .unwrap();
+        let fd = [
+            (pa.a - pb.a) / (2.0 * h),
+            (pa.b - pb.b) / (2.0 * h),
+            (pa.phi - pb.phi) / (2.0 * h),
+        ];
+        for r in 0..3 {
+            assert!(
+                (fd[r] - jd[(r, c)]).abs() < 1e-6 * (1.0 + fd[r].abs()),
+                "({r},{c}) {} vs {}",
+                fd[r],
+                jd[(r, c)]
+            );
+        }
+    }
+}
