@@ -17,13 +17,13 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use spotcal::geometry::rotation::EulerZyx;
 use spotcal::io;
 use spotcal::kinematics::calibration::{self, Measurement};
-use spotcal::kinematics::{Geometry, PlanarPose, direct_nearest, inverse, nominal};
+use spotcal::kinematics::{PlanarPose, direct_nearest, inverse, nominal};
+use spotcal::laser::precision::reported_values;
 use spotcal::laser::{CalibrationConfig as LaserConfig, LaserParams};
 use spotcal::planar::{CalibrationConfig, calibrate, measure};
-use spotcal::spots::{Detector, DetectorConfig, FrameView};
+use spotcal::spots::{Detector, DetectorConfig};
 
 use crate::led_scene::LedCamera;
 use crate::{laser_scene, pdtpm_sim, planar_study};
@@ -126,6 +126,36 @@ pub struct DemoReport {
     pub files: Vec<PathBuf>,
 }
 
+/// The output folder and every file written into it.
+struct Written {
+    dir: PathBuf,
+    files: Vec<PathBuf>,
+}
+
+impl Written {
+    /// The path of `name` in the folder, recorded as written.
+    fn record(&mut self, name: &str) -> PathBuf {
+        let p = self.dir.join(name);
+        self.files.push(p.clone());
+        p
+    }
+    fn json(&mut self, name: &str, v: &serde_json::Value) -> Result<(), String> {
+        let p = self.record(name);
+        io::write_json(v, Some(&p)).map_err(|e| e.to_string())
+    }
+    fn text(&mut self, name: &str, text: &str) -> Result<(), String> {
+        let p = self.record(name);
+        std::fs::write(&p, text).map_err(|e| format!("{}: {e}", p.display()))
+    }
+    fn image(&mut self, name: &str, px: &[f64], width: u32, height: u32) -> Result<(), String> {
+        let p = self.record(name);
+        spotcal::spots::render::to_gray8(px, width, height)
+            .map_err(|e| e.to_string())?
+            .save(&p)
+            .map_err(|e| format!("{}: {e}", p.display()))
+    }
+}
+
 fn note(progress: bool, msg: &str) {
     if progress {
         eprintln!("demo: {msg}");
@@ -133,28 +163,13 @@ fn note(progress: bool, msg: &str) {
 }
 
 fn laser_rows(truth: &LaserParams, cal: &spotcal::laser::LaserCalibration) -> Vec<LaserRow> {
+    // The table's order is `reported_values`' order; angles (0-2, 6-7) in degrees.
     let vals = |p: &LaserParams| -> [f64; 13] {
-        let e =
-            EulerZyx::from_rotation(&p.base_from_camera.rotation.to_rotation_matrix()).to_degrees();
-        let t = p.base_from_camera.translation.vector;
-        let [th, ph] = p.beam.spherical();
-        let o = p.beam.origin_ee;
-        let a = p.plane.nearest_point();
-        [
-            e[0],
-            e[1],
-            e[2],
-            t.x,
-            t.y,
-            t.z,
-            th.to_degrees(),
-            ph.to_degrees(),
-            o.y,
-            o.z,
-            a.x,
-            a.y,
-            a.z,
-        ]
+        let mut v = reported_values(p);
+        for k in [0, 1, 2, 6, 7] {
+            v[k] = v[k].to_degrees();
+        }
+        v
     };
     let s = &cal.std;
     let deg = |r: f64| r.to_degrees();
@@ -213,9 +228,9 @@ fn laser_rows(truth: &LaserParams, cal: &spotcal::laser::LaserCalibration) -> Ve
 /// A message naming the step that failed.
 pub fn run(config: &DemoConfig, out: &Path) -> Result<DemoReport, String> {
     std::fs::create_dir_all(out.join("images")).map_err(|e| format!("{}: {e}", out.display()))?;
-    let w2 = |name: &str, v: &serde_json::Value| -> Result<(), String> {
-        let p = out.join(name);
-        io::write_json(v, Some(&p)).map_err(|e| e.to_string())
+    let mut files = Written {
+        dir: out.to_path_buf(),
+        files: Vec::new(),
     };
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     // 1. The robot.
@@ -225,8 +240,8 @@ pub fn run(config: &DemoConfig, out: &Path) -> Result<DemoReport, String> {
     );
     let truth = pdtpm_sim::true_geometry(&mut rng)?;
     let nominal = nominal();
-    w2("pdtpm_nominal.json", &io::geometry_json(&nominal))?;
-    w2("pdtpm_truth.json", &io::geometry_json(&truth))?;
+    files.json("pdtpm_nominal.json", &io::geometry_json(&nominal))?;
+    files.json("pdtpm_truth.json", &io::geometry_json(&truth))?;
     // 2. The camera.
     note(
         config.progress,
@@ -237,31 +252,25 @@ pub fn run(config: &DemoConfig, out: &Path) -> Result<DemoReport, String> {
     let detector = Detector::new(DetectorConfig::default()).map_err(|e| e.to_string())?;
     let shoot = |pose: &PlanarPose,
                  name: Option<String>,
+                 files: &mut Written,
                  rng: &mut ChaCha8Rng|
      -> Result<Vec<spotcal::spots::Spot>, String> {
         let px = cam.render(&layout, pose, &[], 0, rng)?;
-        let bytes: Vec<u8> = px.iter().map(|&v| v as u8).collect();
         if let Some(n) = name {
-            let p = out.join("images").join(n);
-            spotcal::spots::render::to_gray8(&px, cam.width, cam.height)
-                .map_err(|e| e.to_string())?
-                .save(&p)
-                .map_err(|e| format!("{}: {e}", p.display()))?;
+            files.image(&format!("images/{n}"), &px, cam.width, cam.height)?;
         }
-        let view = FrameView::new(&bytes, cam.width as usize, cam.height as usize)
-            .map_err(|e| e.to_string())?;
-        detector.detect_view(&view).map_err(|e| e.to_string())
+        planar_study::detect_rendered(&cam, &px, &detector)
     };
     let cal_pose = PlanarPose::new(0.0, 690.0, 0.0).map_err(|e| e.to_string())?;
     let img = |name: &str| config.images.then(|| name.to_string());
-    let spots = shoot(&cal_pose, img("calibration.png"), &mut rng)?;
+    let spots = shoot(&cal_pose, img("calibration.png"), &mut files, &mut rng)?;
     let camera_cal = calibrate(&spots, &layout, cal_pose, &CalibrationConfig::default())
         .map_err(|e| format!("camera calibration: {e}"))?;
-    w2(
+    files.json(
         "camera_calibration.json",
         &io::calibration_json(&camera_cal),
     )?;
-    w2("led_layout.json", &io::layout_json(&layout))?;
+    files.json("led_layout.json", &io::layout_json(&layout))?;
     // 3. Commanded poses, measured by the camera.
     note(
         config.progress,
@@ -286,7 +295,12 @@ pub fn run(config: &DemoConfig, out: &Path) -> Result<DemoReport, String> {
         let actual = direct_nearest(&truth, &m, c)
             .map_err(|e| e.to_string())?
             .ok_or("commanded pose unreachable")?;
-        let spots = shoot(&actual, img(&format!("pose_{k:02}.png")), &mut rng)?;
+        let spots = shoot(
+            &actual,
+            img(&format!("pose_{k:02}.png")),
+            &mut files,
+            &mut rng,
+        )?;
         let pm = measure(&spots, &camera_cal, 0.01).map_err(|e| format!("pose {k}: {e}"))?;
         meas_err.push([
             pm.pose.a - actual.a,
@@ -315,8 +329,8 @@ pub fn run(config: &DemoConfig, out: &Path) -> Result<DemoReport, String> {
             eprintln!("demo:     {} / {} poses measured", k + 1, commanded.len());
         }
     }
-    std::fs::write(out.join("poses.csv"), csv).map_err(|e| e.to_string())?;
-    w2("pdtpm_measurements.json", &io::measurements_json(&data))?;
+    files.text("poses.csv", &csv)?;
+    files.json("pdtpm_measurements.json", &io::measurements_json(&data))?;
     // 4. Kinematic calibration.
     note(
         config.progress,
@@ -324,24 +338,16 @@ pub fn run(config: &DemoConfig, out: &Path) -> Result<DemoReport, String> {
     );
     let kc = calibration::calibrate(&nominal, &data, &calibration::CalibrationConfig::default())
         .map_err(|e| format!("kinematic calibration: {e}"))?;
-    w2("pdtpm_calibrated.json", &io::geometry_json(&kc.geometry))?;
-    w2(
+    files.json("pdtpm_calibrated.json", &io::geometry_json(&kc.geometry))?;
+    files.json(
         "pdtpm_calibration_report.json",
         &io::kinematic_calibration_json(&kc),
     )?;
     let held = pdtpm_sim::commanded_poses(&mut rng, config.held_out)?;
-    let dk_err = |g: &Geometry| -> Result<Vec<[f64; 3]>, String> {
-        held.iter()
-            .map(|p| {
-                let m = inverse(&truth, p).map_err(|e| e.to_string())?.readings;
-                let e = direct_nearest(g, &m, p)
-                    .map_err(|e| e.to_string())?
-                    .ok_or("held-out pose unreachable")?;
-                Ok([e.a - p.a, e.b - p.b, spotcal::planar::wrap(e.phi - p.phi)])
-            })
-            .collect()
-    };
-    let (eb, ea) = (dk_err(&nominal)?, dk_err(&kc.geometry)?);
+    let (eb, ea) = (
+        pdtpm_sim::dk_error_list(&nominal, &truth, &held)?,
+        pdtpm_sim::dk_error_list(&kc.geometry, &truth, &held)?,
+    );
     let mut kcsv = String::from(
         "pose,nominal_err_a_mm,nominal_err_b_mm,nominal_err_phi_rad,calibrated_err_a_mm,calibrated_err_b_mm,calibrated_err_phi_rad\n",
     );
@@ -352,7 +358,7 @@ pub fn run(config: &DemoConfig, out: &Path) -> Result<DemoReport, String> {
             b[0], b[1], b[2], a[0], a[1], a[2]
         );
     }
-    std::fs::write(out.join("dk_held_out.csv"), kcsv).map_err(|e| e.to_string())?;
+    files.text("dk_held_out.csv", &kcsv)?;
     // 5. The laser.
     note(
         config.progress,
@@ -361,38 +367,15 @@ pub fn run(config: &DemoConfig, out: &Path) -> Result<DemoReport, String> {
     let lcam = laser_scene::paper_camera()?;
     let ltruth = laser_scene::paper_truth(&mut rng)?;
     let samples = laser_scene::laser_samples(&lcam, &ltruth, 5, config.laser_noise_px, &mut rng)?;
-    w2("laser_samples.json", &io::laser_samples_json(&samples))?;
-    w2("laser_intrinsics.json", &io::intrinsics_json(&lcam))?;
-    w2("laser_truth.json", &io::laser_params_json(&ltruth))?;
+    files.json("laser_samples.json", &io::laser_samples_json(&samples))?;
+    files.json("laser_intrinsics.json", &io::intrinsics_json(&lcam))?;
+    files.json("laser_truth.json", &io::laser_params_json(&ltruth))?;
     let lc = spotcal::laser::calibrate(&lcam, &samples, &LaserConfig::default())
         .map_err(|e| format!("laser calibration: {e}"))?;
-    w2("laser_calibration.json", &io::laser_calibration_json(&lc))?;
+    files.json("laser_calibration.json", &io::laser_calibration_json(&lc))?;
     // 6. Plots.
     note(config.progress, "6/6 plots");
-    plot(&eb, &ea, &lc, &out.join("demo.svg"))?;
-    let mut all = Vec::new();
-    for f in [
-        "pdtpm_nominal.json",
-        "pdtpm_truth.json",
-        "camera_calibration.json",
-        "led_layout.json",
-        "poses.csv",
-        "pdtpm_measurements.json",
-        "pdtpm_calibrated.json",
-        "pdtpm_calibration_report.json",
-        "dk_held_out.csv",
-        "laser_samples.json",
-        "laser_intrinsics.json",
-        "laser_truth.json",
-        "laser_calibration.json",
-        "demo.svg",
-    ] {
-        all.push(out.join(f));
-    }
-    if config.images {
-        all.push(out.join("images").join("calibration.png"));
-        all.extend((0..config.poses).map(|k| out.join("images").join(format!("pose_{k:02}.png"))));
-    }
+    plot(&eb, &ea, &lc, &files.record("demo.svg"))?;
     Ok(DemoReport {
         camera_rms_px: camera_cal.rms_px,
         pose_measurement: stats(&meas_err),
@@ -402,7 +385,7 @@ pub fn run(config: &DemoConfig, out: &Path) -> Result<DemoReport, String> {
         condition: kc.identifiability.condition,
         laser: laser_rows(&ltruth, &lc),
         laser_rms_px: lc.rms_px,
-        files: all,
+        files: files.files,
     })
 }
 

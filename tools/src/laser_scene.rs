@@ -9,6 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use spotcal::geometry::camera::{Camera, Distortion, Intrinsics};
 use spotcal::geometry::rotation::EulerZyx;
+use spotcal::laser::plan::random_unit;
 use spotcal::laser::{Beam, LaserParams, OriginAxis, PosePlan, Sample, WorkPlane, plan_poses};
 
 /// The paper's camera: fu = fv = 543, alpha_c = 0.05, (u0, v0) = (320, 240), 640 x 480,
@@ -117,7 +118,7 @@ pub fn object_views(
         if attempts > 1000 * poses {
             return Err("cannot keep the reference object in view".into());
         }
-        let axis = spotcal_axis(rng);
+        let axis = Unit::new_normalize(random_unit(rng));
         let angle = rng.random_range(-15.0f64..15.0).to_radians();
         let t = Vector3::new(
             rng.random_range(-60.0..60.0),
@@ -145,11 +146,4 @@ pub fn object_views(
         }
     }
     Ok(out)
-}
-
-fn spotcal_axis(rng: &mut ChaCha8Rng) -> Unit<Vector3<f64>> {
-    let z: f64 = rng.random_range(-1.0..1.0);
-    let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
-    let s = (1.0 - z * z).sqrt();
-    Unit::new_normalize(Vector3::new(s * a.cos(), s * a.sin(), z))
 }

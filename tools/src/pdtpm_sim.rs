@@ -80,16 +80,35 @@ pub fn measure(
         .collect()
 }
 
+/// Signed DK errors `(a, b, phi)` of `g` at each pose: the truth's readings there, `g`'s
+/// DK solution nearest the pose, minus the pose.
+pub fn dk_error_list(
+    g: &Geometry,
+    truth: &Geometry,
+    poses: &[PlanarPose],
+) -> Result<Vec<[f64; 3]>, String> {
+    poses
+        .iter()
+        .map(|p| {
+            let m = inverse(truth, p).map_err(|e| e.to_string())?.readings;
+            let est = direct_nearest(g, &m, p)
+                .map_err(|e| e.to_string())?
+                .ok_or("held-out pose unreachable")?;
+            Ok([
+                est.a - p.a,
+                est.b - p.b,
+                spotcal::planar::wrap(est.phi - p.phi),
+            ])
+        })
+        .collect()
+}
+
 /// DK errors of `g` against the truth on poses: `[mean mm, max mm, mean rad, max rad]`.
 pub fn dk_errors(g: &Geometry, truth: &Geometry, poses: &[PlanarPose]) -> Result<[f64; 4], String> {
     let mut e = [0.0; 4];
-    for p in poses {
-        let m = inverse(truth, p).map_err(|e| e.to_string())?.readings;
-        let est = direct_nearest(g, &m, p)
-            .map_err(|e| e.to_string())?
-            .ok_or("held-out pose unreachable")?;
-        let d = (est.a - p.a).hypot(est.b - p.b);
-        let f = spotcal::planar::wrap(est.phi - p.phi).abs();
+    for x in dk_error_list(g, truth, poses)? {
+        let d = x[0].hypot(x[1]);
+        let f = x[2].abs();
         e[0] += d;
         e[1] = e[1].max(d);
         e[2] += f;

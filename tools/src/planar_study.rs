@@ -67,16 +67,21 @@ fn shoot(
     pose: &PlanarPose,
     rng: &mut ChaCha8Rng,
 ) -> Result<Vec<spotcal::spots::Spot>, String> {
-    let px: Vec<u8> = cam
-        .render(layout, pose, &[], 0, rng)?
-        .iter()
-        .map(|&v| v as u8)
-        .collect();
-    let view =
-        FrameView::new(&px, cam.width as usize, cam.height as usize).map_err(|e| e.to_string())?;
-    Detector::new(DetectorConfig::default())
-        .and_then(|d| d.detect_view(&view))
-        .map_err(|e| e.to_string())
+    let px = cam.render(layout, pose, &[], 0, rng)?;
+    let detector = Detector::new(DetectorConfig::default()).map_err(|e| e.to_string())?;
+    detect_rendered(cam, &px, &detector)
+}
+
+/// Detect the spots of a rendered frame of `cam` (8-bit values as f64).
+pub(crate) fn detect_rendered(
+    cam: &LedCamera,
+    px: &[f64],
+    detector: &Detector,
+) -> Result<Vec<spotcal::spots::Spot>, String> {
+    let bytes: Vec<u8> = px.iter().map(|&v| v as u8).collect();
+    let view = FrameView::new(&bytes, cam.width as usize, cam.height as usize)
+        .map_err(|e| e.to_string())?;
+    detector.detect_view(&view).map_err(|e| e.to_string())
 }
 
 /// Run the study with `trials` repetitions per table; progress on stderr.

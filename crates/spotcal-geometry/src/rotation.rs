@@ -225,8 +225,9 @@ pub fn rotation_from_matrix(m: &Matrix3<f64>, tol: f64) -> Result<Rotation3<f64>
 }
 
 /// `U diag(1, 1, det(U V^T)) V^T` with the sign flip on the smallest singular value:
-/// the rotation maximising `trace(R^T m)` (Umeyama 1991, lemma). `None` if the SVD fails.
-pub(crate) fn nearest_rotation(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+/// the rotation maximising `trace(R^T m)` (Umeyama 1991, lemma), i.e. the rotation-only
+/// Kabsch fit when `m = sum b c^T`. `None` if the SVD fails.
+pub fn nearest_rotation(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     // Bounded iterations: an overflowing input must fail, not loop.
     let svd = m.try_svd_unordered(true, true, 5.0 * f64::EPSILON, 1000)?;
     let u = svd.u?;

@@ -461,11 +461,31 @@ pub fn identify(
     data: &[Measurement],
     config: &CalibrationConfig,
 ) -> Result<Identifiability> {
+    Ok(design(geometry, data, config)?.identifiability)
+}
+
+/// A design at a geometry: its weights, whitened Jacobian and identifiability (shared by
+/// [`identify`], [`calibrate`]'s first pass and [`select_poses`]).
+struct DesignAnalysis {
+    identifiability: Identifiability,
+    weights: Vec<Matrix3<f64>>,
+    jacobian: DMatrix<f64>,
+}
+
+fn design(
+    geometry: &Geometry,
+    data: &[Measurement],
+    config: &CalibrationConfig,
+) -> Result<DesignAnalysis> {
     config.validate()?;
     check_data(data)?;
-    let w = weights_at(geometry, data, config)?;
-    let (_, j) = system(geometry, data, &w, config.method)?;
-    Ok(analyse(&j, config.rank_tolerance))
+    let weights = weights_at(geometry, data, config)?;
+    let (_, jacobian) = system(geometry, data, &weights, config.method)?;
+    Ok(DesignAnalysis {
+        identifiability: analyse(&jacobian, config.rank_tolerance),
+        weights,
+        jacobian,
+    })
 }
 
 /// RMS residuals of a geometry on the measurements.
@@ -593,7 +613,8 @@ pub fn calibrate(
             got: data.len(),
         });
     }
-    let ident = identify(nominal, data, config)?;
+    let start = design(nominal, data, config)?;
+    let ident = start.identifiability;
     let n = ident.selected.len();
     if n == 0 {
         return Err(KinematicsError::Degenerate {
@@ -609,8 +630,11 @@ pub fn calibrate(
     let rms_before = rms(nominal, data)?;
     let mut g = *nominal;
     let mut last = None;
-    for _ in 0..2 {
-        let weights = weights_at(&g, data, config)?;
+    let mut weights = start.weights;
+    for pass in 0..2 {
+        if pass > 0 {
+            weights = weights_at(&g, data, config)?;
+        }
         let base = g.params();
         let problem = SubProblem {
             base,
@@ -710,9 +734,11 @@ pub fn select_poses(
         .iter()
         .map(|p| Ok(Measurement::new(ik::inverse(geometry, p)?.readings, *p)))
         .collect::<Result<_>>()?;
-    let ident = identify(geometry, &data, config)?;
-    let w = weights_at(geometry, &data, config)?;
-    let (_, j) = system(geometry, &data, &w, config.method)?;
+    let DesignAnalysis {
+        identifiability: ident,
+        jacobian: j,
+        ..
+    } = design(geometry, &data, config)?;
     let (s, _) = scaled_columns(&j);
     let cols = &ident.selected;
     let n = cols.len();

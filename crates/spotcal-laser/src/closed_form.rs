@@ -10,7 +10,7 @@ use nalgebra::{
     Translation3, Vector3, Vector4,
 };
 use spotcal_geometry::camera::Camera;
-use spotcal_geometry::rotation::skew;
+use spotcal_geometry::rotation::{nearest_rotation, skew};
 
 use crate::design::Design;
 use crate::model::{Beam, LaserParams, OriginAxis, Sample, WorkPlane};
@@ -141,7 +141,7 @@ pub fn closed_form(camera: &Camera, samples: &[Sample], design: &Design) -> Resu
             h += parts[m][k].0;
             ss += parts[m][k].1;
         }
-        let (r, _) = kabsch(&h);
+        let r = nearest_rotation(&h).unwrap_or_else(Matrix3::identity);
         ((ss - 2.0 * (r.transpose() * h).trace()).max(0.0) / (0.5 * ss).max(f64::MIN_POSITIVE))
             .sqrt()
     };
@@ -283,21 +283,6 @@ pub fn closed_form(camera: &Camera, samples: &[Sample], design: &Design) -> Resu
 /// orientation takes the sign that fits best, then single flips are tried until none helps.
 const EXHAUSTIVE_SIGNS: usize = 6;
 
-/// The rotation maximising `trace(R^T H)` (proper: det = +1).
-fn kabsch(h: &Matrix3<f64>) -> (Matrix3<f64>, bool) {
-    let svd = h.svd(true, true);
-    match (svd.u, svd.v_t) {
-        (Some(u), Some(vt)) => {
-            let d = (u * vt).determinant().signum();
-            (
-                u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * vt,
-                true,
-            )
-        }
-        _ => (Matrix3::identity(), false),
-    }
-}
-
 fn argmin(v: &Vector3<f64>) -> usize {
     let mut k = 0;
     for i in 1..3 {
@@ -359,20 +344,17 @@ pub(crate) fn rotation_from_vectors(
         h += b * c.transpose();
         ss += b.norm_squared() + c.norm_squared();
     }
-    let svd = h.svd(true, true);
-    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
-        return Err(LaserError::Degenerate {
-            reason: "rotation fit: SVD failed".into(),
-        });
-    };
-    let sv = svd.singular_values;
+    // The vectors must span at least a plane: the two largest singular values of H.
+    let mut sv: Vec<f64> = h.singular_values().iter().copied().collect();
+    sv.sort_by(|a, b| b.total_cmp(a));
     if !(sv[1] > 1e-12 * sv[0].max(f64::MIN_POSITIVE)) {
         return Err(LaserError::Degenerate {
             reason: "rotation fit: the vectors are collinear".into(),
         });
     }
-    let d = (u * vt).determinant().signum();
-    let r = u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * vt;
+    let r = nearest_rotation(&h).ok_or_else(|| LaserError::Degenerate {
+        reason: "rotation fit: SVD failed".into(),
+    })?;
     let mut res = 0.0;
     for (c, b) in pairs {
         res += (b - r * c).norm_squared();

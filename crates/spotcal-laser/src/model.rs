@@ -285,26 +285,8 @@ impl LaserParams {
     /// # Errors
     /// As [`LaserParams::predict`].
     pub fn spot_camera(&self, base_from_ee: &Isometry3<f64>) -> Result<(Point3<f64>, f64)> {
-        let (o, u) = self.beam_in_camera(base_from_ee);
-        let a = self.plane.nearest_point();
-        let s = intersect(&a, &o, &u)?;
-        let x = o + u * s;
-        if !(x.z > 0.0) {
-            return Err(LaserError::BeamMissesPlane {
-                index: 0,
-                reason: "the spot is behind the camera",
-            });
-        }
-        Ok((Point3::from(x), s))
-    }
-
-    /// The beam's origin and direction in the camera frame for a hand pose.
-    pub fn beam_in_camera(&self, base_from_ee: &Isometry3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-        let rt = self.base_from_camera.rotation.inverse();
-        let p_base = base_from_ee * self.beam.origin_ee;
-        let v_base = base_from_ee.rotation * self.beam.direction_ee.into_inner();
-        let o = rt * (p_base.coords - self.base_from_camera.translation.vector);
-        (o, rt * v_base)
+        let g = Local::new(self, &[0.0; PARAMETER_COUNT])?.spot(base_from_ee)?;
+        Ok((Point3::from(g.x), g.s))
     }
 
     /// The prediction with its Jacobian at `delta = 0` (see [`LaserParams::retract`]).

@@ -100,8 +100,8 @@ impl PosePlan {
     }
 }
 
-/// A uniformly distributed unit vector.
-pub(crate) fn random_unit<R: Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
+/// A uniformly distributed unit vector (z uniform in [-1, 1), azimuth uniform: Archimedes).
+pub fn random_unit<R: Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
     let z: f64 = rng.random_range(-1.0..1.0);
     let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
     let s = (1.0 - z * z).sqrt();
