@@ -344,9 +344,15 @@ pub(crate) fn rotation_from_vectors(
         h += b * c.transpose();
         ss += b.norm_squared() + c.norm_squared();
     }
-    // The vectors must span at least a plane: the two largest singular values of H.
-    let mut sv: Vec<f64> = h.singular_values().iter().copied().collect();
-    sv.sort_by(|a, b| b.total_cmp(a));
+    // The vectors must span at least a plane: the two largest singular values of H,
+    // from the eigenvalues of H^T H (a 3x3 symmetric problem, cheaper than a second SVD).
+    let mut ev: Vec<f64> = SymmetricEigen::new(h.transpose() * h)
+        .eigenvalues
+        .iter()
+        .map(|e| e.max(0.0).sqrt())
+        .collect();
+    ev.sort_by(|a, b| b.total_cmp(a));
+    let sv = ev;
     if !(sv[1] > 1e-12 * sv[0].max(f64::MIN_POSITIVE)) {
         return Err(LaserError::Degenerate {
             reason: "rotation fit: the vectors are collinear".into(),
