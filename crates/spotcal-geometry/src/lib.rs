@@ -13,6 +13,8 @@
 //! - [`pnp`]: camera pose from 3-D / 2-D correspondences (OpenCV `cv::solvePnP`,
 //!   `SOLVEPNP_ITERATIVE`): DLT or homography initialisation, then maximum-likelihood
 //!   Levenberg-Marquardt on the reprojection error with the pose covariance.
+//! - [`linalg`]: the SVD of dynamically sized matrices (by faer; nalgebra's is not
+//!   always accurate, see the module docs).
 //! - [`lsq`]: Levenberg-Marquardt with analytic Jacobians, robust losses, a termination
 //!   report and parameter covariance; a finite-difference Jacobian checker.
 //!
@@ -37,6 +39,7 @@
 pub mod camera;
 mod error;
 pub mod homography;
+pub mod linalg;
 pub mod lines;
 pub mod lsq;
 pub mod normalize;

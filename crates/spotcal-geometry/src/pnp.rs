@@ -343,24 +343,14 @@ fn init_dlt(object: &[Point3<f64>], normalized: &[Point2<f64>]) -> Result<Isomet
             a[(2 * i + 1, 8 + k)] = u.y * xh[k];
         }
     }
-    let svd = a
-        .try_svd(false, true, EIGEN_EPS, EIGEN_MAX_ITERATIONS)
-        .ok_or_else(|| GeometryError::Degenerate {
-            reason: "SVD of the PnP DLT system did not converge".into(),
-        })?;
-    let v_t = svd.v_t.ok_or_else(|| GeometryError::Degenerate {
-        reason: "SVD of the PnP DLT system returned no right singular vectors".into(),
-    })?;
+    let svd = crate::linalg::svd(&a, false)?;
     let sv = &svd.singular_values;
-    let mut order: Vec<usize> = (0..sv.len()).collect();
-    order.sort_by(|&i, &j| sv[i].total_cmp(&sv[j]));
-    let (smallest, second, largest) = (order[0], order[1], order[sv.len() - 1]);
-    if !(sv[second] > 1e-10 * sv[largest]) {
+    if !(sv[sv.len() - 2] > 1e-10 * sv[0]) {
         return Err(GeometryError::Degenerate {
             reason: "the correspondences do not determine a unique projection matrix".into(),
         });
     }
-    let h = v_t.row(smallest);
+    let h = svd.null_vector();
     let pn = Matrix3x4::from_fn(|r, k| h[4 * r + k]);
     // Undo the normalisations: P = T2^-1 P_n T3.
     let mut t3 = nalgebra::Matrix4::<f64>::identity() * s3;

@@ -351,35 +351,35 @@ fn scaled_columns(j: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
     (s, norms)
 }
 
-fn analyse(j: &DMatrix<f64>, tol: f64) -> Identifiability {
+fn analyse(j: &DMatrix<f64>, tol: f64) -> Result<Identifiability> {
     let names = Geometry::param_names();
     let (s, norms) = scaled_columns(j);
-    let svd = s.clone().svd(false, true);
+    let svd = spotcal_geometry::linalg::svd(&s, false)?;
     let sv = &svd.singular_values;
     let smax = sv.max();
     let rank = sv.iter().filter(|v| **v > tol * smax).count();
-    // Lost directions: right singular vectors of (near-)zero singular values.
+    // Lost directions: right singular vectors of (near-)zero singular values. V^T is
+    // square, so with fewer rows than parameters its last rows (singular value zero,
+    // not stored) are lost directions too.
     let mut lost = Vec::new();
-    if let Some(vt) = &svd.v_t {
-        for (k, v) in sv.iter().enumerate() {
-            if *v > tol * smax {
-                continue;
-            }
-            let row = vt.row(k);
-            let mut comps: Vec<(usize, f64)> = row
-                .iter()
-                .copied()
-                .enumerate()
-                .filter(|(_, c)| c.abs() > 0.1)
-                .collect();
-            comps.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
-            let text: Vec<String> = comps
-                .iter()
-                .take(6)
-                .map(|(i, c)| format!("{} {c:.2}", names[*i]))
-                .collect();
-            lost.push(text.join(" "));
+    for k in 0..svd.v_t.nrows() {
+        if sv.get(k).is_some_and(|v| *v > tol * smax) {
+            continue;
         }
+        let row = svd.v_t.row(k);
+        let mut comps: Vec<(usize, f64)> = row
+            .iter()
+            .copied()
+            .enumerate()
+            .filter(|(_, c)| c.abs() > 0.1)
+            .collect();
+        comps.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+        let text: Vec<String> = comps
+            .iter()
+            .take(6)
+            .map(|(i, c)| format!("{} {c:.2}", names[*i]))
+            .collect();
+        lost.push(text.join(" "));
     }
     // Greedy selection in the preferred order by Gram-Schmidt on the scaled columns.
     let mut basis: Vec<DVector<f64>> = Vec::new();
@@ -404,13 +404,15 @@ fn analyse(j: &DMatrix<f64>, tol: f64) -> Identifiability {
     }
     selected.sort_unstable();
     let sub = DMatrix::from_fn(s.nrows(), selected.len(), |r, c| s[(r, selected[c])]);
-    let mut ssv: Vec<f64> = sub
-        .svd(false, false)
-        .singular_values
-        .iter()
-        .copied()
-        .collect();
-    ssv.sort_by(|a, b| b.total_cmp(a));
+    // Non-increasing.
+    let ssv: Vec<f64> = if selected.is_empty() {
+        Vec::new()
+    } else {
+        spotcal_geometry::linalg::singular_values(&sub)?
+            .iter()
+            .copied()
+            .collect()
+    };
     let n = ssv.len().max(1) as f64;
     let (hi, lo) = (
         ssv.first().copied().unwrap_or(0.0),
@@ -423,7 +425,7 @@ fn analyse(j: &DMatrix<f64>, tol: f64) -> Identifiability {
         / n)
         .exp()
         / (s.nrows() as f64).sqrt();
-    Identifiability {
+    Ok(Identifiability {
         rank,
         names: selected.iter().map(|&i| names[i].clone()).collect(),
         selected,
@@ -433,7 +435,7 @@ fn analyse(j: &DMatrix<f64>, tol: f64) -> Identifiability {
         o4: lo * lo / hi,
         singular_values: ssv,
         lost,
-    }
+    })
 }
 
 fn check_data(data: &[Measurement]) -> Result<()> {
@@ -482,7 +484,7 @@ fn design(
     let weights = weights_at(geometry, data, config)?;
     let (_, jacobian) = system(geometry, data, &weights, config.method)?;
     Ok(DesignAnalysis {
-        identifiability: analyse(&jacobian, config.rank_tolerance),
+        identifiability: analyse(&jacobian, config.rank_tolerance)?,
         weights,
         jacobian,
     })

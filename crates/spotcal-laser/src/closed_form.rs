@@ -406,25 +406,20 @@ pub(crate) fn dlt_3x4(w: &[Vector3<f64>], x: &[Vector3<f64>]) -> Result<Matrix3x
             a[(2 * k + 1, 8 + c)] = -xh * wv[c];
         }
     }
-    let svd = a.svd(false, true);
-    let Some(vt) = svd.v_t else {
-        return Err(LaserError::Degenerate {
-            reason: "DLT: SVD failed".into(),
-        });
-    };
+    let svd = spotcal_geometry::linalg::svd(&a, false)?;
+    // Non-increasing; V^T is 12 x 12 also for fewer than six samples (then rank-deficient).
     let sv = &svd.singular_values;
-    let mut order: Vec<usize> = (0..sv.len()).collect();
-    order.sort_by(|&i, &j| sv[i].total_cmp(&sv[j]));
+    let second_smallest = if sv.len() >= 12 { sv[10] } else { 0.0 };
     // The null vector is unique when the second-smallest singular value is clear of 0.
-    if !(sv[order[1]] > 1e-9 * sv[order[sv.len() - 1]]) {
+    if !(second_smallest > 1e-9 * sv[0]) {
         return Err(LaserError::Degenerate {
             reason: "the 3x4 DLT is rank-deficient (translations coplanar or the spot moving \
                      along a line)"
                 .into(),
         });
     }
-    let h = vt.row(order[0]);
-    let hn = Matrix3x4::from_row_slice(&h.iter().copied().collect::<Vec<_>>());
+    let h = svd.null_vector();
+    let hn = Matrix3x4::from_row_slice(h.as_slice());
     // Denormalise: H = Tx^-1 Hn Tw.
     let tx_inv = Matrix3::new(xs, 0.0, xm.x, 0.0, xs, xm.y, 0.0, 0.0, 1.0);
     let mut tw = nalgebra::Matrix4::identity() / ws;

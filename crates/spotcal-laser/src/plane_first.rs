@@ -12,9 +12,7 @@
 //! normals make the maps projective instead of affine and the rotation inconsistent, so
 //! the caller tries several and keeps the one that reprojects best.
 
-use nalgebra::{
-    DMatrix, DVector, Isometry3, Matrix3, Point3, SMatrix, Translation3, Unit, Vector3,
-};
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Point3, Translation3, Unit, Vector3};
 use spotcal_geometry::rotation::skew;
 
 use crate::closed_form::solve_lsq;
@@ -48,12 +46,7 @@ impl Prep {
                 }
                 a[(r, 3)] = 1.0;
             }
-            pinv.push(
-                a.pseudo_inverse(1e-12)
-                    .map_err(|e| LaserError::Degenerate {
-                        reason: e.to_string(),
-                    })?,
-            );
+            pinv.push(spotcal_geometry::linalg::svd(&a, true)?.pseudo_inverse(1e-12)?);
         }
         Ok(Self { pinv })
     }
@@ -157,17 +150,18 @@ pub(crate) fn plane_first(
         }
     }
     let sol = solve_lsq(a, rhs, "plane-first (rotation and beam)")?;
-    let bm = SMatrix::<f64, 3, 2>::new(sol[0], sol[3], sol[1], sol[4], sol[2], sol[5]);
-    let svd = bm.svd(true, true);
-    let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+    let bm = DMatrix::from_row_slice(3, 2, &[sol[0], sol[3], sol[1], sol[4], sol[2], sol[5]]);
+    let svd = spotcal_geometry::linalg::svd(&bm, true)?;
+    let Some(u) = &svd.u else {
         return Err(LaserError::Degenerate {
-            reason: "plane-first: SVD failed".into(),
+            reason: "plane-first: SVD without U".into(),
         });
     };
-    let q = u * vt;
+    // The orthonormal 3x2 nearest to B (its polar factor).
+    let q = u * &svd.v_t;
     let d = 0.5 * (svd.singular_values[0] + svd.singular_values[1]);
-    let q0: Vector3<f64> = q.column(0).into_owned();
-    let q1: Vector3<f64> = q.column(1).into_owned();
+    let q0 = Vector3::new(q[(0, 0)], q[(1, 0)], q[(2, 0)]);
+    let q1 = Vector3::new(q[(0, 1)], q[(1, 1)], q[(2, 1)]);
     let r = Matrix3::from_columns(&[q0, q1, q0.cross(&q1)])
         * Matrix3::from_columns(&[e1, e2, n]).transpose();
     let rot = nalgebra::Rotation3::from_matrix_unchecked(r);

@@ -30,20 +30,15 @@ pub fn dlt(image: &[nalgebra::Point2<f64>], plane: &[nalgebra::Point2<f64>]) -> 
             a[(2 * i + 1, j)] = r1[j];
         }
     }
-    let svd = a.svd(false, true);
-    let v_t = svd.v_t.ok_or_else(|| GeometryError::Degenerate {
-        reason: "SVD of the DLT system failed".into(),
-    })?;
+    let svd = crate::linalg::svd(&a, false)?;
+    // Non-increasing singular values; V^T is 9 x 9 (the padding keeps that explicit).
     let s = &svd.singular_values;
-    let mut order: Vec<usize> = (0..s.len()).collect();
-    order.sort_by(|&i, &j| s[i].total_cmp(&s[j]));
-    let (smallest, second, largest) = (order[0], order[1], order[s.len() - 1]);
-    if !(s[second] > 1e-10 * s[largest]) {
+    if !(s[s.len() - 2] > 1e-10 * s[0]) {
         return Err(GeometryError::Degenerate {
             reason: "the correspondences do not determine a unique homography".into(),
         });
     }
-    let h = v_t.row(smallest);
+    let h = svd.null_vector();
     let h_n = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
     Homography::from_plane_from_image(nd.plane_t.inverse_matrix() * h_n * nd.image_t.matrix())
 }

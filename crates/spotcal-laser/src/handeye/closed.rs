@@ -136,9 +136,9 @@ pub(super) fn dornaika_horaud(poses: &[HandEyePose]) -> Result<HandEyeTransforms
             rhs[3 * i + row] = r[row];
         }
     }
-    let svd = m
-        .try_svd(true, true, 5.0 * f64::EPSILON, 1000)
-        .ok_or_else(|| degenerate("SVD of the translation system did not converge"))?;
+    // faer's SVD: nalgebra's solved this well-conditioned system (condition 4.5) to only
+    // 6e-6 mm on one of CI's random seeds (spotcal_geometry::linalg).
+    let svd = spotcal_geometry::linalg::svd(&m, true)?;
     let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
     if !(smin > 1e-10 * smax) {
         return Err(degenerate(
@@ -146,9 +146,7 @@ pub(super) fn dornaika_horaud(poses: &[HandEyePose]) -> Result<HandEyeTransforms
              add poses rotated about a second, non-parallel axis",
         ));
     }
-    let sol = svd
-        .solve(&rhs, 0.0)
-        .map_err(|e| degenerate(&format!("translation least squares failed: {e}")))?;
+    let sol = svd.solve(&rhs, 0.0)?;
     let t_x = Vector3::new(sol[0], sol[1], sol[2]);
     let t_y = Vector3::new(sol[3], sol[4], sol[5]);
     Ok(HandEyeTransforms::new(

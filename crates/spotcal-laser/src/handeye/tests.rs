@@ -167,31 +167,45 @@ fn relative_rotations_near_180_degrees() {
     assert_exact(&exact_poses(&robot, &truth()), "near 180 deg");
 }
 
+/// A random setup (robot poses, camera and target placement) from a seed.
+fn random_setup(seed: u64, n: usize) -> (Vec<HandEyePose>, HandEyeTransforms) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let robot = random_robot(&mut rng, n);
+    let t = HandEyeTransforms::new(
+        Isometry3::from_parts(
+            Translation3::new(
+                rng.random_range(-500.0..500.0),
+                rng.random_range(-500.0..500.0),
+                rng.random_range(500.0..2000.0),
+            ),
+            random_rotation(&mut rng, 0.0, 180.0),
+        ),
+        Isometry3::from_parts(
+            Translation3::new(
+                rng.random_range(-100.0..100.0),
+                rng.random_range(-100.0..100.0),
+                rng.random_range(-100.0..100.0),
+            ),
+            random_rotation(&mut rng, 0.0, 180.0),
+        ),
+    );
+    (exact_poses(&robot, &t), t)
+}
+
+#[test]
+fn translations_to_rounding_on_the_seed_ci_found() {
+    // nalgebra's SVD solved this setup's well-conditioned translation system (condition
+    // 4.5) to 1.9e-6 mm; the closed form now uses faer's (spotcal_geometry::linalg).
+    let (poses, t) = random_setup(4322166334647397083, 3);
+    let cf = closed_form(&poses, &HandEyeConfig::default()).unwrap();
+    assert!(max_error(&cf, &t) < 1e-9, "{:e}", max_error(&cf, &t));
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
     #[test]
     fn noise_free_recovery_prop(seed in any::<u64>(), n in 3usize..15) {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let robot = random_robot(&mut rng, n);
-        let t = HandEyeTransforms::new(
-            Isometry3::from_parts(
-                Translation3::new(
-                    rng.random_range(-500.0..500.0),
-                    rng.random_range(-500.0..500.0),
-                    rng.random_range(500.0..2000.0),
-                ),
-                random_rotation(&mut rng, 0.0, 180.0),
-            ),
-            Isometry3::from_parts(
-                Translation3::new(
-                    rng.random_range(-100.0..100.0),
-                    rng.random_range(-100.0..100.0),
-                    rng.random_range(-100.0..100.0),
-                ),
-                random_rotation(&mut rng, 0.0, 180.0),
-            ),
-        );
-        let poses = exact_poses(&robot, &t);
+        let (poses, t) = random_setup(seed, n);
         let cf = closed_form(&poses, &HandEyeConfig::default()).unwrap();
         prop_assert!(max_error(&cf, &t) < 1e-9, "closed form {:e}", max_error(&cf, &t));
         let cal = calibrate(&poses, &HandEyeConfig::default()).unwrap();
