@@ -18,6 +18,9 @@ use crate::{LaserError, Result};
 /// `sqrt(2 ln 2)` (Rayleigh).
 const RAYLEIGH_MEDIAN: f64 = 1.177_410_022_515_474_6;
 
+/// Samples a fit needs: two residuals each for 13 parameters.
+const MIN_SAMPLES: usize = 7;
+
 /// How samples that do not fit are handled.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
@@ -105,7 +108,7 @@ impl CalibrationConfig {
                     reason: format!("must be finite and positive, got {threshold}"),
                 })
             }
-            OutlierRule::KeepBest { count } if count < 7 || count > n_samples => {
+            OutlierRule::KeepBest { count } if count < MIN_SAMPLES || count > n_samples => {
                 Err(LaserError::InvalidParameter {
                     name: "count",
                     reason: format!("must be in 7..={n_samples}, got {count}"),
@@ -289,9 +292,9 @@ pub fn refine(
     config: &CalibrationConfig,
 ) -> Result<LaserCalibration> {
     check_finite(samples)?;
-    if samples.len() < 7 {
+    if samples.len() < MIN_SAMPLES {
         return Err(LaserError::NotEnoughPoints {
-            needed: 7,
+            needed: MIN_SAMPLES,
             got: samples.len(),
         });
     }
@@ -363,6 +366,10 @@ const SCREEN_ITERATIONS: usize = 8;
 
 /// Least squares, or `rounds` rounds of Cauchy at the current robust scale (2.5 sigma;
 /// at least 0.05 px so that noise-free data do not get a zero scale).
+///
+/// A start is ranked by its median residual, so it may put a few spots off the plane
+/// (the beam parallel to it or the plane behind the origin); each run uses the samples
+/// its start predicts, and the next run (or the final fit) re-admits the others.
 fn refine_start(
     camera: &Camera,
     samples: &[Sample],
@@ -372,21 +379,43 @@ fn refine_start(
     max_iterations: usize,
     rounds: usize,
 ) -> Result<LaserParams> {
-    if !robust {
-        return Ok(refine_subset(camera, samples, used, p0, Loss::Squared, max_iterations)?.params);
-    }
     let mut p = *p0;
-    for _ in 0..rounds {
-        let s = robust_sigma(camera, samples, used, &p);
-        let c = (2.5 * s).max(0.05);
-        if !c.is_finite() {
-            return Err(LaserError::Degenerate {
-                reason: "the start puts no spot for some sample".into(),
-            });
-        }
-        p = refine_subset(camera, samples, used, &p, Loss::Cauchy(c), max_iterations)?.params;
+    for _ in 0..if robust { rounds } else { 1 } {
+        let predicted = predicted_subset(camera, samples, used, &p)?;
+        let loss = if robust {
+            let s = robust_sigma(camera, samples, &predicted, &p);
+            let c = (2.5 * s).max(0.05);
+            if !c.is_finite() {
+                return Err(LaserError::Degenerate {
+                    reason: "the start puts no spot for some sample".into(),
+                });
+            }
+            Loss::Cauchy(c)
+        } else {
+            Loss::Squared
+        };
+        p = refine_subset(camera, samples, &predicted, &p, loss, max_iterations)?.params;
     }
     Ok(p)
+}
+
+/// The samples of `used` for which `p` predicts a spot; an error when fewer than
+/// [`MIN_SAMPLES`] remain.
+fn predicted_subset(
+    camera: &Camera,
+    samples: &[Sample],
+    used: &[usize],
+    p: &LaserParams,
+) -> Result<Vec<usize>> {
+    let r = residuals(camera, samples, p);
+    let kept: Vec<usize> = used.iter().copied().filter(|&i| r[i].is_some()).collect();
+    if kept.len() < MIN_SAMPLES {
+        return Err(LaserError::NotEnoughPoints {
+            needed: MIN_SAMPLES,
+            got: kept.len(),
+        });
+    }
+    Ok(kept)
 }
 
 /// Outlier rejection, the final least-squares fit on the inliers and the report.
@@ -422,7 +451,7 @@ fn finish(
                 let next: Vec<usize> = (0..n)
                     .filter(|&i| r[i].is_some_and(|v| v.norm() <= threshold * sigma))
                     .collect();
-                if next.len() < 7 {
+                if next.len() < MIN_SAMPLES {
                     return Err(LaserError::Degenerate {
                         reason: format!(
                             "only {} of {n} samples fit the model; check the data",
@@ -461,6 +490,9 @@ fn finish(
             config.max_iterations,
         )?,
     };
+    // The origin stays on the EE plane the start chose (the steepest for the start's
+    // direction): moving it along the line to another plane can put it past the work
+    // plane, where the beam (a ray) no longer reaches the plane.
     let p = refit.params;
     let r = residuals(camera, samples, &p);
     let mut ss = 0.0;
@@ -470,7 +502,7 @@ fn finish(
     let dof = (2 * used.len()) as f64 - PARAMETER_COUNT as f64;
     if !(dof > 0.0) {
         return Err(LaserError::NotEnoughPoints {
-            needed: 7,
+            needed: MIN_SAMPLES,
             got: used.len(),
         });
     }

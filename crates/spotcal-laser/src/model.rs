@@ -286,6 +286,7 @@ impl LaserParams {
     /// As [`LaserParams::predict`].
     pub fn spot_camera(&self, base_from_ee: &Isometry3<f64>) -> Result<(Point3<f64>, f64)> {
         let g = Local::new(self, &[0.0; PARAMETER_COUNT])?.spot(base_from_ee)?;
+        forwards(g.s)?;
         Ok((Point3::from(g.x), g.s))
     }
 
@@ -298,7 +299,21 @@ impl LaserParams {
         camera: &Camera,
         base_from_ee: &Isometry3<f64>,
     ) -> Result<Prediction> {
-        Local::new(self, &[0.0; PARAMETER_COUNT])?.predict(camera, base_from_ee)
+        let p = Local::new(self, &[0.0; PARAMETER_COUNT])?.predict(camera, base_from_ee)?;
+        forwards(p.beam_length)?;
+        Ok(p)
+    }
+}
+
+/// The public predictions model a ray: the spot must lie ahead of the origin.
+fn forwards(s: f64) -> Result<()> {
+    if s > 0.0 {
+        Ok(())
+    } else {
+        Err(LaserError::BeamMissesPlane {
+            index: 0,
+            reason: "the plane is behind the beam's origin",
+        })
     }
 }
 
@@ -327,7 +342,13 @@ impl RelativeErrors {
     }
 }
 
-/// `s` with `a . (o + s u) = a . a`, checked: the beam must cross the plane forwards.
+/// `s` with `a . (o + s u) = a . a`: where the beam's line meets the plane.
+///
+/// `s` may be negative. Only the line is identifiable (the origin is wherever it crosses
+/// an EE coordinate plane, which need not be near the emitter), so the fit models a
+/// line; [`LaserParams::predict`] and [`LaserParams::spot_camera`] model a ray and reject
+/// `s <= 0`. A fit that required `s > 0` failed when the start's origin plane lay past
+/// the work plane for some poses (the beam nearly parallel to two EE planes).
 fn intersect(a: &Vector3<f64>, o: &Vector3<f64>, u: &Vector3<f64>) -> Result<f64> {
     let au = a.dot(u);
     let aa = a.dot(a);
@@ -339,14 +360,7 @@ fn intersect(a: &Vector3<f64>, o: &Vector3<f64>, u: &Vector3<f64>) -> Result<f64
             reason: "the beam is parallel to the plane",
         });
     }
-    let s = (aa - a.dot(o)) / au;
-    if !(s > 0.0) {
-        return Err(LaserError::BeamMissesPlane {
-            index: 0,
-            reason: "the plane is behind the beam's origin",
-        });
-    }
-    Ok(s)
+    Ok((aa - a.dot(o)) / au)
 }
 
 /// A right-handed orthonormal pair `(e1, e2)` perpendicular to `u`, a smooth function of

@@ -129,3 +129,48 @@ fn robust_to_gross_outliers() {
     );
     assert!(caught >= trials * 9 / 10);
 }
+
+/// The property test's case that failed with "the refinement failed from every starting
+/// point": the closed form is poor (827 px median residual) and the two best plane-first
+/// starts put a few spots behind their beam origins, which stopped Levenberg-Marquardt at
+/// its first evaluation. Fixed twice over, each fix alone passing this test: the fit
+/// models the beam as a line (`model::intersect`), and each run refines on the spots its
+/// start predicts.
+#[test]
+fn starts_that_miss_some_spots_still_refine() {
+    use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
+    use spotcal_laser::{Beam, LaserParams, OriginAxis, WorkPlane};
+    let q = UnitQuaternion::from_quaternion(Quaternion::new(
+        -0.07562744042986695,
+        0.6026694336322104,
+        0.7943991717137283,
+        0.0,
+    ));
+    let plane = WorkPlane::new(
+        Vector3::new(-0.180403183508571, 0.2896262989242014, 0.939984733041682),
+        871.1256727562393,
+    )
+    .unwrap();
+    let beam = Beam::new(
+        Vector3::new(0.92772081117467, 0.0, -0.3732748270556325),
+        Point3::origin(),
+        OriginAxis::X,
+    )
+    .unwrap();
+    let truth = LaserParams::new(
+        Isometry3::from_parts(Translation3::identity(), q),
+        plane,
+        beam,
+    );
+    let cam = common::camera(false);
+    let mut rng = ChaCha8Rng::seed_from_u64(16614419133497261488);
+    let poses = plan_poses(&cam, &truth, &PosePlan::default(), &mut rng).unwrap();
+    let samples = common::perturbed(&common::samples(&cam, &truth, &poses));
+    let ls = CalibrationConfig::default().outliers(OutlierRule::None);
+    let cal = calibrate(&cam, &samples, &ls).unwrap();
+    let from_truth = refine(&cam, &samples, &truth, &ls).unwrap();
+    assert!((cal.rms_px - from_truth.rms_px).abs() < 1e-9 * from_truth.rms_px);
+    assert!(cal.rms_px < 0.3, "{}", cal.rms_px);
+    let robust = calibrate(&cam, &samples, &CalibrationConfig::default()).unwrap();
+    assert!((robust.rms_px - from_truth.rms_px).abs() < 1e-9 * from_truth.rms_px);
+}
