@@ -66,22 +66,47 @@ fn did_not_converge(what: &'static str) -> GeometryError {
 /// NaN or infinite entry (with its column-major index), [`GeometryError::DidNotConverge`]
 /// when faer's iteration fails.
 pub fn svd(m: &DMatrix<f64>, with_u: bool) -> Result<Svd> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::svd::{ComputeSvdVectors, svd_scratch};
     check(m, "SVD input")?;
-    let f = to_faer(m);
-    // A thin SVD of a wide matrix has a rectangular V; the full one is needed for the
-    // null space. U is then square (nrows x nrows = thin), so nothing is wasted.
-    let d = if m.nrows() >= m.ncols() {
-        f.thin_svd()
+    let (rows, cols) = m.shape();
+    let k = rows.min(cols);
+    let a = to_faer(m);
+    // faer's low-level routine: U only when asked (the DLTs need V alone, which halves
+    // the time), V always square (the null space of a wide matrix), sequential.
+    let compute_u = if with_u {
+        ComputeSvdVectors::Thin
     } else {
-        f.svd()
-    }
+        ComputeSvdVectors::No
+    };
+    let par = faer::Par::Seq;
+    let mut s = faer::diag::Diag::<f64>::zeros(k);
+    let mut u = with_u.then(|| faer::Mat::<f64>::zeros(rows, k));
+    let mut v = faer::Mat::<f64>::zeros(cols, cols);
+    let scratch = svd_scratch::<f64>(
+        rows,
+        cols,
+        compute_u,
+        ComputeSvdVectors::Full,
+        par,
+        Default::default(),
+    );
+    let mut buffer = MemBuffer::new(scratch);
+    faer::linalg::svd::svd(
+        a.as_ref(),
+        s.as_mut(),
+        u.as_mut().map(|u| u.as_mut()),
+        Some(v.as_mut()),
+        par,
+        MemStack::new(&mut buffer),
+        Default::default(),
+    )
     .map_err(|_| did_not_converge("SVD"))?;
-    let k = m.nrows().min(m.ncols());
-    let s = d.S().column_vector();
+    let s = s.column_vector();
     Ok(Svd {
-        u: with_u.then(|| from_faer(d.U().subcols(0, k))),
+        u: u.map(|u| from_faer(u.as_ref())),
         singular_values: DVector::from_fn(k, |i, _| s[i]),
-        v_t: from_faer(d.V().transpose()),
+        v_t: from_faer(v.transpose()),
     })
 }
 
