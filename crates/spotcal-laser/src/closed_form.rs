@@ -309,7 +309,9 @@ pub(crate) fn solve_lsq(a: DMatrix<f64>, b: DVector<f64>, what: &str) -> Result<
         col /= n;
         scale[j] = n;
     }
-    let ata = a.tr_mul(&a);
+    // gemm through the explicit transpose: faster than `tr_mul` for tall systems.
+    let at = a.transpose();
+    let ata = &at * &a;
     let eig = SymmetricEigen::new(ata);
     let emax = eig.eigenvalues.max();
     let emin = eig.eigenvalues.min();
@@ -327,9 +329,9 @@ pub(crate) fn solve_lsq(a: DMatrix<f64>, b: DVector<f64>, what: &str) -> Result<
         }
         q * y
     };
-    let mut x = solve(&a.tr_mul(&b));
+    let mut x = solve(&(&at * &b));
     let r = &b - &a * &x;
-    x += solve(&a.tr_mul(&r));
+    x += solve(&(&at * &r));
     Ok(x.component_div(&scale))
 }
 

@@ -371,7 +371,9 @@ fn weighted_normal_equations(
     bs: usize,
 ) -> (DMatrix<f64>, DVector<f64>) {
     // `transpose() * j` goes through nalgebra's gemm (matrixmultiply for these sizes),
-    // several times faster than `tr_mul`'s column dot products for tall Jacobians.
+    // several times faster than `tr_mul`'s column dot products for tall Jacobians, and
+    // 1.5x faster than accumulating one triangle row by row (laser/calibrate_90: 1.84 vs
+    // 2.84 ms, measured 2026-12-13).
     if w.iter().all(|v| *v == 1.0) {
         let jt = j.transpose();
         return (&jt * j, &jt * r);
@@ -466,6 +468,25 @@ mod tests {
             );
             assert!(robust.weights[5] < 0.1);
         }
+    }
+
+    #[test]
+    fn normal_equations_match_the_dense_products() {
+        // Blocks of 2 residuals with per-block weights, some zero Jacobian entries.
+        let (m, n) = (14, 5);
+        let j = DMatrix::from_fn(m, n, |r, c| {
+            if (r + c) % 4 == 0 {
+                0.0
+            } else {
+                ((r * 7 + c * 3) % 11) as f64 - 5.0
+            }
+        });
+        let r = DVector::from_fn(m, |i, _| (i as f64).sin());
+        let w = DVector::from_fn(m / 2, |i, _| 0.25 + i as f64);
+        let wd = DMatrix::from_diagonal(&DVector::from_fn(m, |i, _| w[i / 2]));
+        let (jtj, g) = weighted_normal_equations(&j, &r, &w, 2);
+        assert!((jtj - j.transpose() * &wd * &j).norm() < 1e-12);
+        assert!((g - j.transpose() * &wd * &r).norm() < 1e-12);
     }
 
     #[test]
