@@ -10,7 +10,7 @@
 //! assembly modes, one at a direct-kinematic singularity (`|gamma| = rho`), none when
 //! the readings are unreachable.
 
-use nalgebra::{Matrix3x2, Vector2, Vector3};
+use nalgebra::Vector2;
 use spotcal_planar::PlanarPose;
 
 use crate::geometry::{Geometry, cross};
@@ -121,46 +121,60 @@ impl<'a> IntoIterator for &'a DkSolutions {
 }
 
 /// The scalar equation `alpha cos phi + beta sin phi = gamma` and what recovers X.
+///
+/// Plain arrays and explicit 2 x 2 algebra: this is the inner loop of the 100 ns direct
+/// kinematics, where nalgebra's generic 3 x 2 products and `try_inverse` cost a third of
+/// the non-trigonometric time.
 pub(crate) struct Reduced {
     pub alpha: f64,
     pub beta: f64,
     pub gamma: f64,
-    /// `(N^T N)^-1 N^T`, the least-squares solver of `N X = rhs` (None: parallel rails).
-    solver: Option<nalgebra::Matrix2x3<f64>>,
-    a: Vector3<f64>,
-    b: Vector3<f64>,
-    d: Vector3<f64>,
+    /// Rows of `(N^T N)^-1 N^T`, the least-squares solver of `N X = rhs` (None: the
+    /// normals are parallel).
+    solver: Option<[[f64; 3]; 2]>,
+    a: [f64; 3],
+    b: [f64; 3],
+    d: [f64; 3],
 }
 
 pub(crate) fn reduce(geometry: &Geometry, q: &[f64; 3]) -> Result<Reduced> {
-    let mut normals = Matrix3x2::zeros();
-    let mut a = Vector3::zeros();
-    let mut b = Vector3::zeros();
-    let mut d = Vector3::zeros();
+    let (mut nx, mut ny) = ([0.0; 3], [0.0; 3]);
+    let (mut a, mut b, mut d) = ([0.0; 3], [0.0; 3], [0.0; 3]);
     for (i, l) in geometry.legs.iter().enumerate() {
         let n = Vector2::new(-l.rail.direction.y, l.rail.direction.x);
         let p = l.fixed.point.coords + l.fixed.direction * q[i];
-        normals[(i, 0)] = n.x;
-        normals[(i, 1)] = n.y;
+        nx[i] = n.x;
+        ny[i] = n.y;
         a[i] = n.dot(&p);
         b[i] = cross(&n, &p);
         d[i] = n.dot(&l.rail.point.coords);
     }
-    // Left null vector of the normals: the cross product of its two columns.
-    let w = normals.column(0).cross(&normals.column(1));
-    if !(w.norm() > 1e-12) {
+    // Left null vector of the normals N = [nx ny]: the cross product of its columns.
+    let w = [
+        nx[1] * ny[2] - nx[2] * ny[1],
+        nx[2] * ny[0] - nx[0] * ny[2],
+        nx[0] * ny[1] - nx[1] * ny[0],
+    ];
+    if !((w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt() > 1e-12) {
         return Err(KinematicsError::Degenerate {
             reason: "the rails are parallel: the pose is not determined".into(),
         });
     }
-    let solver = (normals.transpose() * normals)
-        .try_inverse()
-        .map(|inv| inv * normals.transpose());
+    let dot = |u: &[f64; 3], v: &[f64; 3]| u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    let (sxx, sxy, syy) = (dot(&nx, &nx), dot(&nx, &ny), dot(&ny, &ny));
+    let det = sxx * syy - sxy * sxy;
+    let solver = (det != 0.0 && det.is_finite()).then(|| {
+        let (i00, i01, i11) = (syy / det, -sxy / det, sxx / det);
+        [
+            [0, 1, 2].map(|k| i00 * nx[k] + i01 * ny[k]),
+            [0, 1, 2].map(|k| i01 * nx[k] + i11 * ny[k]),
+        ]
+    });
     Ok(Reduced {
         solver,
-        alpha: w.dot(&a),
-        beta: w.dot(&b),
-        gamma: w.dot(&d),
+        alpha: dot(&w, &a),
+        beta: dot(&w, &b),
+        gamma: dot(&w, &d),
         a,
         b,
         d,
@@ -174,20 +188,30 @@ impl Reduced {
     }
 
     fn pose(&self, c: f64, s: f64, mode: AssemblyMode) -> Result<DkSolution> {
-        let phi = s.atan2(c);
         // N X = c a + s b - d, least squares over the three legs.
-        let rhs = self.a * c + self.b * s - self.d;
-        let x = self
-            .solver
-            .map(|m| m * rhs)
-            .ok_or_else(|| KinematicsError::Degenerate {
-                reason: "the rails are parallel: the translation is not determined".into(),
-            })?;
-        let t = Vector2::new(c * x.x - s * x.y, s * x.x + c * x.y);
-        let pose = PlanarPose::new(t.x, t.y, phi).map_err(|e| KinematicsError::Degenerate {
-            reason: e.to_string(),
+        let m = self.solver.ok_or_else(|| KinematicsError::Degenerate {
+            reason: "the rails are parallel: the translation is not determined".into(),
         })?;
-        Ok(DkSolution { pose, mode })
+        let rhs = [0, 1, 2].map(|k| self.a[k] * c + self.b[k] * s - self.d[k]);
+        let x0 = m[0][0] * rhs[0] + m[0][1] * rhs[1] + m[0][2] * rhs[2];
+        let x1 = m[1][0] * rhs[0] + m[1][1] * rhs[1] + m[1][2] * rhs[2];
+        let (ta, tb) = (c * x0 - s * x1, s * x0 + c * x1);
+        // atan2 lies in [-pi, pi]; the pose convention is (-pi, pi].
+        let phi = s.atan2(c);
+        let phi = if phi == -std::f64::consts::PI {
+            std::f64::consts::PI
+        } else {
+            phi
+        };
+        if !(ta.is_finite() && tb.is_finite() && phi.is_finite()) {
+            return Err(KinematicsError::Degenerate {
+                reason: format!("non-finite pose ({ta}, {tb}, {phi})"),
+            });
+        }
+        Ok(DkSolution {
+            pose: PlanarPose { a: ta, b: tb, phi },
+            mode,
+        })
     }
 }
 
