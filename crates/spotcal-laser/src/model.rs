@@ -485,33 +485,31 @@ impl Local {
         let proj = camera.project_with_jacobians(&Point3::from(x))?;
         let a = self.a;
         let au = a.dot(&u);
-        // Oblique projection along the beam onto the plane's direction space.
-        let g = Matrix3::identity() - u * a.transpose() / au;
-        let dx_do = g;
-        let dx_du = g * s;
-        let dx_da = u * (a * 2.0 - x).transpose() / au;
-        // o = Exp(-w) R_ref^T (p - T): d o / d w = Exp(-w) [z]x J_r(-w), z = R_ref^T (p - T).
-        let zo_ref = self.r_ref_t * (p_base - self.t);
-        let zu_ref = self.r_ref_t * v_base;
-        let do_dw = self.rot_w * skew(&zo_ref) * self.jr;
-        let du_dw = self.rot_w * skew(&zu_ref) * self.jr;
-        let rtm = self.rt * r_m;
         let jp = proj.wrt_point;
-        let jo = jp * dx_do;
-        let ju = jp * dx_du;
+        // Oblique projection along the beam onto the plane's direction space:
+        // dx/do = G = I - u a^T / au, dx/du = s G. Every block below is a 2-row product
+        // (d pixel / d x = jp on the left), grouped so that no 3 x 3 product is formed.
+        let jo = jp - (jp * u) * (a.transpose() / au);
+        // o = Exp(-w) R_ref^T (p - T), u = Exp(-w) R_ref^T v: with z = R_ref^T (X - T) at
+        // the spot X = p + s v, jo do/dw + s jo du/dw = jo Exp(-w) [z]x J_r(-w).
+        let z = self.r_ref_t * (p_base + v_base * s - self.t);
+        let jo_rw = jo * self.rot_w;
+        let jo_rt = jo * self.rt;
+        // jo R^T R_m: the hand-frame directions of the origin and the beam.
+        let jo_rtm = jo_rt * r_m;
         let mut jac = SMatrix::<f64, 2, PARAMETER_COUNT>::zeros();
         jac.fixed_view_mut::<2, 3>(0, 0)
-            .copy_from(&(jo * do_dw + ju * du_dw));
-        jac.fixed_view_mut::<2, 3>(0, 3)
-            .copy_from(&(-(jo * self.rt)));
-        jac.fixed_view_mut::<2, 3>(0, 6).copy_from(&(jp * dx_da));
+            .copy_from(&(jo_rw * skew(&z) * self.jr));
+        jac.fixed_view_mut::<2, 3>(0, 3).copy_from(&(-jo_rt));
+        // dx/da = u (2a - x)^T / au.
+        jac.fixed_view_mut::<2, 3>(0, 6)
+            .copy_from(&((jp * u) * ((a * 2.0 - x).transpose() / au)));
         jac.fixed_view_mut::<2, 2>(0, 9)
-            .copy_from(&(ju * rtm * self.du_ee));
-        let jo_free = jo * rtm;
+            .copy_from(&(jo_rtm * self.du_ee * s));
         jac.fixed_view_mut::<2, 1>(0, 11)
-            .copy_from(&jo_free.column(self.free[0]));
+            .copy_from(&jo_rtm.column(self.free[0]));
         jac.fixed_view_mut::<2, 1>(0, 12)
-            .copy_from(&jo_free.column(self.free[1]));
+            .copy_from(&jo_rtm.column(self.free[1]));
         Ok(Prediction {
             pixel: proj.pixel,
             spot_camera: Point3::from(x),

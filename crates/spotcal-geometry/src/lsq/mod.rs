@@ -378,15 +378,14 @@ fn weighted_normal_equations(
         let jt = j.transpose();
         return (&jt * j, &jt * r);
     }
-    let mut jw = j.clone();
-    let mut rw = r.clone();
-    for (i, mut row) in jw.row_iter_mut().enumerate() {
-        let s = w[i / bs].sqrt();
-        row *= s;
-        rw[i] *= s;
+    // Weight the columns of J^T (contiguous) rather than the rows of J (strided).
+    let sw = DVector::from_fn(r.len(), |i, _| w[i / bs].sqrt());
+    let mut jt = j.transpose();
+    for (mut col, s) in jt.column_iter_mut().zip(sw.iter()) {
+        col *= *s;
     }
-    let jt = jw.transpose();
-    (&jt * &jw, &jt * &rw)
+    let rw = r.component_mul(&sw);
+    (&jt * jt.transpose(), &jt * rw)
 }
 
 #[cfg(test)]
