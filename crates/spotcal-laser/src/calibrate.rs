@@ -299,9 +299,10 @@ pub fn refine(
         });
     }
     config.validate(samples.len())?;
+    // The fit's line model: a calibrated estimate may put a spot behind its origin.
     for (i, s) in samples.iter().enumerate() {
         start
-            .predict(camera, &s.base_from_ee)
+            .pixel_on_line(camera, &s.base_from_ee)
             .map_err(|e| crate::precision::with_index(e, i))?;
     }
     let all: Vec<usize> = (0..samples.len()).collect();

@@ -290,6 +290,16 @@ impl LaserParams {
         Ok((Point3::from(g.x), g.s))
     }
 
+    /// The pixel where the beam's *line* meets the plane, as the fit models it (the spot
+    /// may lie behind the origin; see `intersect`).
+    pub(crate) fn pixel_on_line(
+        &self,
+        camera: &Camera,
+        base_from_ee: &Isometry3<f64>,
+    ) -> Result<Point2<f64>> {
+        Local::new(self, &[0.0; PARAMETER_COUNT])?.pixel(camera, base_from_ee)
+    }
+
     /// The prediction with its Jacobian at `delta = 0` (see [`LaserParams::retract`]).
     ///
     /// # Errors

@@ -8,7 +8,7 @@ use nalgebra::{Isometry3, Rotation3, Translation3, Vector3};
 use proptest::prelude::*;
 use spotcal_laser::closed_form::closed_form;
 use spotcal_laser::design::validate_design;
-use spotcal_laser::{Beam, CalibrationConfig, OutlierRule, Sample, calibrate};
+use spotcal_laser::{Beam, CalibrationConfig, LaserParams, OutlierRule, Sample, calibrate, refine};
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
@@ -29,7 +29,11 @@ proptest! {
     }
 
     /// Moving the robot base (every pose and the camera by one rigid motion) moves the
-    /// estimate with it and changes nothing else.
+    /// minimum with it and changes nothing else: the refinement of the moved data from the
+    /// moved estimate stays there. (The search itself is not exactly invariant, since
+    /// Levenberg-Marquardt scales its damping in base coordinates: in 4 of 20 000 stress
+    /// setups the two searches ended in different minima, one of them local;
+    /// `tests/stress.rs`.)
     #[test]
     fn base_frame_invariance((truth, seed, _d) in common::setup(), rv in prop::array::uniform3(-3.0f64..3.0), t in prop::array::uniform3(-500.0f64..500.0)) {
         let (cam, s) = common::setup_data(&truth, seed, false);
@@ -38,7 +42,8 @@ proptest! {
         let moved: Vec<Sample> = noisy.iter().map(|x| Sample::new(g * x.base_from_ee, x.pixel)).collect();
         let cfg = CalibrationConfig::default().outliers(OutlierRule::None);
         let a = calibrate(&cam, &noisy, &cfg).unwrap();
-        let b = calibrate(&cam, &moved, &cfg).unwrap();
+        let start = LaserParams::new(g * a.params.base_from_camera, a.params.plane, a.params.beam);
+        let b = refine(&cam, &moved, &start, &cfg).unwrap();
         let expect = g * a.params.base_from_camera;
         let dr = expect.rotation.angle_to(&b.params.base_from_camera.rotation);
         let dt = (expect.translation.vector - b.params.base_from_camera.translation.vector).norm();
