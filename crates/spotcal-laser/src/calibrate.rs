@@ -324,7 +324,11 @@ pub fn refine(
 
 /// Robust noise scale (per coordinate) from the median residual norm.
 fn robust_sigma(camera: &Camera, samples: &[Sample], used: &[usize], p: &LaserParams) -> f64 {
-    let r = residuals(camera, samples, p);
+    sigma_of(&residuals(camera, samples, p), used)
+}
+
+/// [`robust_sigma`] from residuals already computed.
+fn sigma_of(r: &[Option<Vector2<f64>>], used: &[usize]) -> f64 {
     let mut norms: Vec<f64> = used
         .iter()
         .map(|&i| r[i].map_or(f64::INFINITY, |v| v.norm()))
@@ -382,9 +386,10 @@ fn refine_start(
 ) -> Result<LaserParams> {
     let mut p = *p0;
     for _ in 0..if robust { rounds } else { 1 } {
-        let predicted = predicted_subset(camera, samples, used, &p)?;
+        let r = residuals(camera, samples, &p);
+        let predicted = predicted_subset(&r, used)?;
         let loss = if robust {
-            let s = robust_sigma(camera, samples, &predicted, &p);
+            let s = sigma_of(&r, &predicted);
             let c = (2.5 * s).max(0.05);
             if !c.is_finite() {
                 return Err(LaserError::Degenerate {
@@ -400,15 +405,9 @@ fn refine_start(
     Ok(p)
 }
 
-/// The samples of `used` for which `p` predicts a spot; an error when fewer than
-/// [`MIN_SAMPLES`] remain.
-fn predicted_subset(
-    camera: &Camera,
-    samples: &[Sample],
-    used: &[usize],
-    p: &LaserParams,
-) -> Result<Vec<usize>> {
-    let r = residuals(camera, samples, p);
+/// The samples of `used` that have a residual (a predicted spot); an error when fewer
+/// than [`MIN_SAMPLES`] remain.
+fn predicted_subset(r: &[Option<Vector2<f64>>], used: &[usize]) -> Result<Vec<usize>> {
     let kept: Vec<usize> = used.iter().copied().filter(|&i| r[i].is_some()).collect();
     if kept.len() < MIN_SAMPLES {
         return Err(LaserError::NotEnoughPoints {
@@ -446,9 +445,12 @@ fn finish(
         }
         OutlierRule::Robust { threshold } => {
             // Iterate: reject with the robust scale, refit, re-admit samples that fit.
-            let mut sigma = robust_sigma(camera, samples, &used, &p).max(1e-12);
-            for _ in 0..3 {
-                let r = residuals(camera, samples, &p);
+            let mut r = residuals(camera, samples, &p);
+            let mut sigma = sigma_of(&r, &used).max(1e-12);
+            for round in 0..3 {
+                if round > 0 {
+                    r = residuals(camera, samples, &p);
+                }
                 let next: Vec<usize> = (0..n)
                     .filter(|&i| r[i].is_some_and(|v| v.norm() <= threshold * sigma))
                     .collect();
