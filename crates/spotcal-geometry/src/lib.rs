@@ -9,6 +9,7 @@
 //!   order and formulas; project / unproject and Jacobians.
 //! - [`rotation`]: ZYX Euler angles, matrices, unit quaternions, rotation vectors.
 //! - [`rigid`]: weighted rigid fits in 2-D and 3-D (Horn's quaternion method, Kabsch/Umeyama).
+//! - [`planar_pose`]: the planar rigid pose `(a, b, phi)` and angle wrapping.
 //! - [`lines`]: ray-plane intersection and least-squares triangulation of two skew lines.
 //! - [`pnp`]: camera pose from 3-D / 2-D correspondences (OpenCV `cv::solvePnP`,
 //!   `SOLVEPNP_ITERATIVE`): DLT or homography initialisation, then maximum-likelihood
@@ -43,11 +44,13 @@ pub mod linalg;
 pub mod lines;
 pub mod lsq;
 pub mod normalize;
+pub mod planar_pose;
 pub mod pnp;
 pub mod rigid;
 pub mod rotation;
 
 pub use error::{GeometryError, Result};
+pub use planar_pose::PlanarPose;
 
 /// `nalgebra`, re-exported so users name the same types spotcal uses.
 pub use nalgebra;

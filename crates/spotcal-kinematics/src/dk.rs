@@ -11,7 +11,7 @@
 //! the readings are unreachable.
 
 use nalgebra::Vector2;
-use spotcal_planar::PlanarPose;
+use spotcal_geometry::PlanarPose;
 
 use crate::geometry::{Geometry, cross};
 use crate::{KinematicsError, Result};
@@ -306,7 +306,7 @@ pub fn direct_nearest(
 ) -> Result<Option<PlanarPose>> {
     let sols = direct(geometry, readings)?;
     let dist = |p: &PlanarPose| {
-        let dphi = spotcal_planar::wrap(p.phi - near.phi);
+        let dphi = spotcal_geometry::planar_pose::wrap(p.phi - near.phi);
         (p.a - near.a).hypot(p.b - near.b) + 100.0 * dphi.abs()
     };
     Ok(sols

@@ -2,7 +2,7 @@
 //! (Neumayr et al. 2011, sec. 5.4; `shared/spec/methods.md` section 3), and its Jacobian.
 
 use nalgebra::{Matrix3, Rotation2, Vector2};
-use spotcal_planar::PlanarPose;
+use spotcal_geometry::PlanarPose;
 
 use crate::geometry::{Geometry, cross};
 use crate::{KinematicsError, Result};

@@ -18,7 +18,7 @@
 //!
 //! - **Frames**: FF (fixed frame of the base triangle), EE (the moving triangle). A pose
 //!   `(a, b, phi)` is `ff_from_ee`: `X_ff = R(phi) x_ee + (a, b)`, phi in (-pi, pi]
-//!   (`spotcal_planar::PlanarPose`).
+//!   (`spotcal_geometry::PlanarPose`).
 //! - **Units**: mm and radians; motor readings in steps, `q = scale * reading + offset`
 //!   (nominal 0.025 mm per step: a 200 step/rev motor on a 5 mm pitch screw).
 //! - **Directions** in the geometry are unit vectors (normalised on input).
@@ -35,7 +35,7 @@ pub use dk::{AssemblyMode, DkSolution, DkSolutions, direct, direct_nearest};
 pub use error::{KinematicsError, Result};
 pub use geometry::{Geometry, Leg, Line2};
 pub use ik::{JointValues, inverse};
-pub use spotcal_planar::PlanarPose;
+pub use spotcal_geometry::PlanarPose;
 
 use nalgebra::{Point2, Vector2};
 

@@ -8,7 +8,7 @@
 //!   singularity, 1 when the modes are opposite). At such a pose the mechanism gains a
 //!   freedom: `det` of the IK Jacobian's inverse vanishes.
 
-use spotcal_planar::PlanarPose;
+use spotcal_geometry::PlanarPose;
 
 use crate::Result;
 use crate::dk::reduce;

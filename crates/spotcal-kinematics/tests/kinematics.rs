@@ -49,7 +49,7 @@ fn pose() -> impl Strategy<Value = PlanarPose> {
 fn close(p: &PlanarPose, q: &PlanarPose) -> f64 {
     (p.a - q.a)
         .hypot(p.b - q.b)
-        .max(spotcal_planar::wrap(p.phi - q.phi).abs() * 1000.0)
+        .max(spotcal_geometry::planar_pose::wrap(p.phi - q.phi).abs() * 1000.0)
 }
 
 proptest! {
@@ -113,7 +113,7 @@ proptest! {
         let sols = direct(&g, &j.readings).unwrap();
         let m = measures(&g, &p).unwrap().direct.unwrap();
         if sols.len() == 2 {
-            let half = spotcal_planar::wrap(sols[0].pose.phi - sols[1].pose.phi).abs() / 2.0;
+            let half = spotcal_geometry::planar_pose::wrap(sols[0].pose.phi - sols[1].pose.phi).abs() / 2.0;
             prop_assert!((half.sin() - m).abs() < 1e-9);
         }
     }
@@ -167,7 +167,7 @@ fn singularities_are_detected() {
     let mb = to_m(&at(lo));
     let sols = direct(&g, &mb).unwrap();
     let gap = if sols.len() == 2 {
-        spotcal_planar::wrap(sols[0].pose.phi - sols[1].pose.phi).abs()
+        spotcal_geometry::planar_pose::wrap(sols[0].pose.phi - sols[1].pose.phi).abs()
     } else {
         0.0
     };

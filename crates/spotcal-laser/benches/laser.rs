@@ -2,17 +2,16 @@
 //! `laser/calibrate_90`: the full calibration (design checks, closed form, plane-first
 //! starts, robust refinement, rejection, covariance) on 90 samples of the paper's
 //! protocol (9 orientations x 10) at 0.5 px; `laser/closed_form_90`: the paper's closed
-//! form alone; `laser/handeye_10`: Dornaika-Horaud closed form + refinement on 10 poses.
+//! form alone.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::{Isometry3, Point2, Point3, Rotation3, Translation3, Vector3};
+use nalgebra::{Isometry3, Point2, Point3, Translation3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use spotcal_geometry::camera::{Camera, Distortion, Intrinsics};
 use spotcal_geometry::rotation::EulerZyx;
 use spotcal_laser::design::validate_design;
-use spotcal_laser::handeye::{HandEyeConfig, HandEyePose};
 use spotcal_laser::{
     Beam, CalibrationConfig, LaserParams, OriginAxis, PosePlan, Sample, WorkPlane, calibrate,
     plan_poses,
@@ -46,29 +45,6 @@ fn scene() -> (Camera, Vec<Sample>) {
     (cam, s)
 }
 
-fn handeye_poses() -> Vec<HandEyePose> {
-    let y = Isometry3::from_parts(
-        Translation3::new(100.0, -50.0, 800.0),
-        Rotation3::new(Vector3::new(0.3, -2.0, 0.5)).into(),
-    );
-    let x = Isometry3::from_parts(
-        Translation3::new(50.0, -20.0, 70.0),
-        EulerZyx::from_degrees(-10.0, -20.0, -45.0)
-            .to_rotation()
-            .into(),
-    );
-    (0..10)
-        .map(|k| {
-            let k = k as f64;
-            let b = Isometry3::from_parts(
-                Translation3::new(300.0 + 20.0 * k.sin(), 40.0 * k.cos(), 200.0 + 5.0 * k),
-                Rotation3::new(Vector3::new(0.2 * k.sin(), 0.25 * (1.3 * k).cos(), 0.1 * k)).into(),
-            );
-            HandEyePose::new(b, y * b * x)
-        })
-        .collect()
-}
-
 fn bench(c: &mut Criterion) {
     let (cam, s) = scene();
     let cfg = CalibrationConfig::default();
@@ -78,11 +54,6 @@ fn bench(c: &mut Criterion) {
     let d = validate_design(&s).unwrap();
     c.bench_function("laser/closed_form_90", |b| {
         b.iter(|| spotcal_laser::closed_form::closed_form(&cam, &s, &d).unwrap())
-    });
-    let he = handeye_poses();
-    let hc = HandEyeConfig::default();
-    c.bench_function("laser/handeye_10", |b| {
-        b.iter(|| spotcal_laser::handeye::calibrate(&he, &hc).unwrap())
     });
 }
 

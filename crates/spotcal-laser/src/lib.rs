@@ -15,9 +15,9 @@
 //!   covariance.
 //! - [`plan`]: hand poses following the paper's procedure, for a planned data collection.
 //! - [`precision`]: standard deviations, and the Cramér-Rao bound of a planned design.
-//! - [`handeye`]: Dornaika & Horaud (1998) robot-world-hand-eye calibration `AX = YB`
-//!   (closed form, pose-residual and reprojection refinement): a general tool and the
-//!   paper's baseline.
+//!
+//! The paper's baseline, Dornaika & Horaud's robot-world-hand-eye calibration `AX = YB`,
+//! is a general tool and lives in its own crate, `spotcal-handeye`.
 //!
 //! # Conventions
 //!
@@ -37,7 +37,6 @@ mod calibrate;
 pub mod closed_form;
 pub mod design;
 mod error;
-pub mod handeye;
 pub mod model;
 pub mod plan;
 mod plane_first;

@@ -9,7 +9,7 @@ use spotcal_spots::Spot;
 use crate::contour_refine::{ContourRefineConfig, LedContour, refine_on_contours};
 use crate::identify::{self, Match};
 use crate::layout::LedLayout;
-use crate::pose::PlanarPose;
+use crate::PlanarPose;
 use crate::{PlanarError, Result};
 
 /// How `ff_from_image` is estimated after the Harker-O'Leary closed form.

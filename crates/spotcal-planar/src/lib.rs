@@ -28,4 +28,5 @@ pub use calibrate::{Calibration, CalibrationConfig, CalibrationMethod, calibrate
 pub use error::{PlanarError, Result};
 pub use layout::{Led, LedLayout, Symmetry};
 pub use measure::{PoseMeasurement, measure};
-pub use pose::{PlanarPose, PoseFit, fit_pose, wrap};
+pub use pose::{PoseFit, fit_pose};
+pub use spotcal_geometry::planar_pose::{PlanarPose, wrap};

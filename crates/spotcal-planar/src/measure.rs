@@ -7,7 +7,8 @@ use spotcal_spots::Spot;
 
 use crate::calibrate::{Calibration, CalibrationMethod, undistort};
 use crate::identify;
-use crate::pose::{PlanarPose, fit_pose};
+use crate::PlanarPose;
+use crate::pose::fit_pose;
 use crate::{PlanarError, Result};
 
 /// A measured pose.

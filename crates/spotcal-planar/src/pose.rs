@@ -1,59 +1,10 @@
-//! Planar poses and their least-squares fit (Neumayr et al. 2011, eq. 22).
+//! The least-squares planar pose fit (Neumayr et al. 2011, eq. 22).
 
 use nalgebra::{DMatrix, Matrix3, Point2, Vector2};
+use spotcal_geometry::PlanarPose;
 use spotcal_geometry::rigid::fit_rigid_2d;
 
 use crate::{PlanarError, Result};
-
-/// A planar pose `ff_from_ee`: `X_ff = R(phi) x_ee + (a, b)`, mm and rad,
-/// phi in (-pi, pi].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct PlanarPose {
-    /// Translation along FF x, mm.
-    pub a: f64,
-    /// Translation along FF y, mm.
-    pub b: f64,
-    /// Rotation, rad.
-    pub phi: f64,
-}
-
-impl PlanarPose {
-    /// A pose from its components; errors on non-finite values.
-    pub fn new(a: f64, b: f64, phi: f64) -> Result<Self> {
-        if !(a.is_finite() && b.is_finite() && phi.is_finite()) {
-            return Err(PlanarError::Invalid {
-                name: "pose",
-                reason: format!("({a}, {b}, {phi}) is not finite"),
-            });
-        }
-        Ok(Self {
-            a,
-            b,
-            phi: wrap(phi),
-        })
-    }
-
-    /// Map an EE point to FF.
-    pub fn apply(&self, x: &Point2<f64>) -> Point2<f64> {
-        let (s, c) = self.phi.sin_cos();
-        Point2::new(c * x.x - s * x.y + self.a, s * x.x + c * x.y + self.b)
-    }
-}
-
-/// Wrap an angle into (-pi, pi].
-pub fn wrap(phi: f64) -> f64 {
-    use std::f64::consts::PI;
-    // Angles already in range are returned unchanged (no rounding from rem_euclid).
-    if phi > -PI && phi <= PI {
-        return phi;
-    }
-    let tau = std::f64::consts::TAU;
-    let mut p = phi.rem_euclid(tau);
-    if p > std::f64::consts::PI {
-        p -= tau;
-    }
-    p
-}
 
 /// A fitted pose with its covariance.
 #[derive(Debug, Clone, PartialEq)]
@@ -166,6 +117,5 @@ mod tests {
         let spread: f64 = ee.iter().map(|p| (p.coords - mean).norm_squared()).sum();
         assert!((fit.covariance[(2, 2)] - s2 / spread).abs() < 1e-12 * s2 / spread + 1e-20);
         assert!(fit_pose(&ee[..1], &ff[..1], &DMatrix::identity(2, 2)).is_err());
-        assert!((wrap(3.5 * std::f64::consts::PI) - (-0.5 * std::f64::consts::PI)).abs() < 1e-12);
     }
 }

@@ -1,6 +1,6 @@
 //! Accuracy statistics in the form of the paper's tables 1-3.
 
-use crate::pose::{PlanarPose, wrap};
+use crate::{PlanarPose, wrap};
 
 /// Mean, maximum and standard deviation of one component's absolute errors.
 #[derive(Debug, Clone, Copy, PartialEq)]

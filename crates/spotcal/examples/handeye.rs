@@ -4,7 +4,7 @@
 //! `cargo run --release -p spotcal --example handeye`
 
 use spotcal::geometry::nalgebra::{Isometry3, Rotation3, Translation3, Vector3};
-use spotcal::laser::handeye::{HandEyeConfig, HandEyePose, calibrate};
+use spotcal::handeye::{HandEyeConfig, HandEyePose, calibrate};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let camera_from_base = Isometry3::from_parts(

@@ -8,7 +8,8 @@
 //! | [`geometry`] | `spotcal-geometry` | homographies, camera model, rotations, rigid fits, least squares |
 //! | [`spots`] | `spotcal-spots` | bright-spot detection, sub-pixel centres and contours |
 //! | [`planar`] | `spotcal-planar` | LED layout, identification, camera calibration, planar pose |
-//! | [`laser`] | `spotcal-laser` | laser eye-to-hand-workspace calibration; AX=YB |
+//! | [`laser`] | `spotcal-laser` | laser eye-to-hand-workspace calibration |
+//! | [`handeye`] | `spotcal-handeye` | hand-eye and robot-world-hand-eye calibration (AX=YB) |
 //! | [`kinematics`] | `spotcal-kinematics` | PDTPM kinematics and kinematic calibration |
 //!
 //! [`overlay`] draws results on images for a person to check.
@@ -25,6 +26,7 @@ pub mod io;
 pub mod overlay;
 
 pub use spotcal_geometry as geometry;
+pub use spotcal_handeye as handeye;
 pub use spotcal_kinematics as kinematics;
 pub use spotcal_laser as laser;
 pub use spotcal_planar as planar;

@@ -12,7 +12,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
 use spotcal::geometry::nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use spotcal::laser::handeye::HandEyePose;
+use spotcal::handeye::HandEyePose;
 
 mod common;
 use common::{json, spotcal};

@@ -6,7 +6,7 @@ use serde::Deserialize;
 use serde_json::{Value, json};
 use spotcal_geometry::nalgebra::{Isometry3, Vector3};
 use spotcal_geometry::rotation::rotation_vector_from_rotation;
-use spotcal_laser::handeye::{
+use spotcal_handeye::{
     HandEyeCalibration, HandEyePose, HandEyeTransforms, PoseResidual, TransformStd,
 };
 

@@ -5,8 +5,7 @@ use std::path::PathBuf;
 use clap::ValueEnum;
 use serde_json::json;
 use spotcal::io;
-use spotcal::laser::LaserError;
-use spotcal::laser::handeye::{HandEyeConfig, ResidualFrame, calibrate};
+use spotcal::handeye::{HandEyeConfig, HandEyeError, ResidualFrame, calibrate};
 
 use crate::Failure;
 
@@ -68,10 +67,10 @@ pub(crate) fn run(a: &Args) -> Result<(), Failure> {
         Method::Dornaika => calibrate(&poses, &cfg),
     }
     .map_err(|e| match e {
-        LaserError::Geometry(spotcal::geometry::GeometryError::DidNotConverge { .. }) => {
+        HandEyeError::Geometry(spotcal::geometry::GeometryError::DidNotConverge { .. }) => {
             Failure::Compute(format!("{context}: {e}"))
         }
-        LaserError::NotEnoughPoints { needed, got } => Failure::Input(format!(
+        HandEyeError::NotEnoughPoints { needed, got } => Failure::Input(format!(
             "{context}: not enough poses: needed {needed}, got {got}"
         )),
         // Degenerate rotations, singular systems, invalid options: the data or options.

@@ -28,7 +28,7 @@
 //! `w_j = log(R_ee0^T R_eej)` of the robot, the check is on the singular values of the
 //! stacked `w_j`: the second must reach [`HandEyeConfig::min_rotation_spread`].
 
-mod closed;
+mod dornaika_horaud;
 mod refine;
 mod reprojection;
 #[cfg(test)]
@@ -38,10 +38,11 @@ pub use reprojection::{
     ReprojectionCalibration, ReprojectionConfig, ReprojectionView, refine_reprojection,
 };
 
-use nalgebra::{Isometry3, Matrix3, SMatrix, SymmetricEigen, Vector3};
+use nalgebra::{Isometry3, SMatrix, Vector3};
 use spotcal_geometry::rotation::rotation_vector_from_rotation;
 
-use crate::LaserError;
+use crate::HandEyeError;
+use crate::checks::{check_rotation_spread, validate};
 
 /// Default length-per-radian weight when it cannot be derived from the data, mm/rad.
 pub const DEFAULT_ROTATION_WEIGHT: f64 = 100.0;
@@ -272,16 +273,16 @@ impl HandEyeCalibration {
 /// The Dornaika-Horaud closed form alone (rotations from quaternions, then translations).
 ///
 /// # Errors
-/// [`LaserError::NotEnoughPoints`] for fewer than 3 poses, [`LaserError::NonFinite`],
-/// and [`LaserError::Degenerate`] when the robot's rotations do not span two axes (the
+/// [`HandEyeError::NotEnoughPoints`] for fewer than 3 poses, [`HandEyeError::NonFinite`],
+/// and [`HandEyeError::Degenerate`] when the robot's rotations do not span two axes (the
 /// reason says what to add) or the linear systems are singular.
 pub fn closed_form(
     poses: &[HandEyePose],
     config: &HandEyeConfig,
-) -> Result<HandEyeTransforms, LaserError> {
+) -> Result<HandEyeTransforms, HandEyeError> {
     validate(poses)?;
     check_rotation_spread(poses.iter().map(|p| &p.base_from_ee), config)?;
-    closed::dornaika_horaud(poses)
+    dornaika_horaud::dornaika_horaud(poses)
 }
 
 /// Closed form, then Levenberg-Marquardt on the pose residuals (see the module docs).
@@ -291,20 +292,19 @@ pub fn closed_form(
 /// residual (mm) of [`PoseResidual`], in [`HandEyeConfig::residual_frame`].
 ///
 /// # Errors
-/// As [`closed_form`]; also [`LaserError::Degenerate`] when the refined normal equations
-/// are singular, and [`LaserError::Geometry`] for an invalid weight.
+/// As [`closed_form`]; also [`HandEyeError::Degenerate`] when the refined normal equations
+/// are singular, and [`HandEyeError::Geometry`] for an invalid weight.
 pub fn calibrate(
     poses: &[HandEyePose],
     config: &HandEyeConfig,
-) -> Result<HandEyeCalibration, LaserError> {
+) -> Result<HandEyeCalibration, HandEyeError> {
     if let Some(w) = config.rotation_weight
         && !(w.is_finite() && w > 0.0)
     {
-        return Err(spotcal_geometry::GeometryError::InvalidParameter {
+        return Err(HandEyeError::InvalidParameter {
             name: "rotation_weight",
             reason: format!("must be finite and positive, got {w}"),
-        }
-        .into());
+        });
     }
     let initial = closed_form(poses, config)?;
     let frame = config.residual_frame;
@@ -396,94 +396,4 @@ fn data_weight(residuals: &[PoseResidual]) -> f64 {
     } else {
         DEFAULT_ROTATION_WEIGHT
     }
-}
-
-fn validate(poses: &[HandEyePose]) -> Result<(), LaserError> {
-    if poses.len() < 3 {
-        return Err(LaserError::NotEnoughPoints {
-            needed: 3,
-            got: poses.len(),
-        });
-    }
-    for (index, p) in poses.iter().enumerate() {
-        if !finite(&p.base_from_ee) {
-            return Err(LaserError::NonFinite {
-                what: "base_from_ee",
-                index,
-            });
-        }
-        if !finite(&p.camera_from_target) {
-            return Err(LaserError::NonFinite {
-                what: "camera_from_target",
-                index,
-            });
-        }
-    }
-    Ok(())
-}
-
-fn finite(t: &Isometry3<f64>) -> bool {
-    t.translation
-        .vector
-        .iter()
-        .chain(t.rotation.coords.iter())
-        .all(|v| v.is_finite())
-}
-
-/// The hand must rotate about two non-parallel axes between poses.
-fn check_rotation_spread<'a>(
-    base_from_ee: impl Iterator<Item = &'a Isometry3<f64>>,
-    config: &HandEyeConfig,
-) -> Result<(), LaserError> {
-    let min = config.min_rotation_spread;
-    if !(min.is_finite() && min >= 0.0) {
-        return Err(spotcal_geometry::GeometryError::InvalidParameter {
-            name: "min_rotation_spread",
-            reason: format!("must be finite and >= 0, got {min}"),
-        }
-        .into());
-    }
-    let mut it = base_from_ee;
-    let Some(first) = it.next() else {
-        return Err(LaserError::NotEnoughPoints { needed: 3, got: 0 });
-    };
-    let mut scatter = Matrix3::zeros();
-    for p in it {
-        let rel = (first.rotation.inverse() * p.rotation).to_rotation_matrix();
-        let w = rotation_vector_from_rotation(&rel);
-        scatter += w * w.transpose();
-    }
-    let eig = SymmetricEigen::try_new(scatter, 5.0 * f64::EPSILON, 1000).ok_or_else(|| {
-        LaserError::Degenerate {
-            reason: "eigen-decomposition of the robot rotation spread did not converge".into(),
-        }
-    })?;
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&i, &j| eig.eigenvalues[j].total_cmp(&eig.eigenvalues[i]));
-    let s = |k: usize| eig.eigenvalues[order[k]].max(0.0).sqrt();
-    if !(s(0) >= min) {
-        return Err(LaserError::Degenerate {
-            reason: format!(
-                "the hand hardly rotates between poses (rotation spread {:.3} deg): add poses \
-                 that rotate the end effector by 15-60 deg about at least two different axes",
-                s(0).to_degrees()
-            ),
-        });
-    }
-    if !(s(1) >= min) {
-        let axis = eig.eigenvectors.column(order[0]);
-        return Err(LaserError::Degenerate {
-            reason: format!(
-                "all relative rotations of the hand are about one axis ({:.3}, {:.3}, {:.3} in \
-                 the end-effector frame; spread about other axes {:.3} deg): the rotation and \
-                 translation along that axis are undetermined; add poses rotated about a \
-                 second, non-parallel axis",
-                axis[0],
-                axis[1],
-                axis[2],
-                s(1).to_degrees()
-            ),
-        });
-    }
-    Ok(())
 }

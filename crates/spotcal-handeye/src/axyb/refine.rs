@@ -33,7 +33,7 @@ use spotcal_geometry::rotation::{
 };
 
 use super::{HandEyePose, HandEyeTransforms, ResidualFrame};
-use crate::LaserError;
+use crate::HandEyeError;
 
 /// A refined pair with its covariance.
 pub(super) struct Refined {
@@ -117,7 +117,7 @@ impl Parametrisation {
         &self,
         report: &Report,
         sigma: Option<f64>,
-    ) -> Result<SMatrix<f64, 12, 12>, LaserError> {
+    ) -> Result<SMatrix<f64, 12, 12>, HandEyeError> {
         let cov = match sigma {
             Some(s) => report.covariance_with_sigma(s)?,
             None => report.covariance()?,
@@ -242,7 +242,7 @@ pub(super) fn refine_poses(
     weight: f64,
     frame: ResidualFrame,
     max_iterations: usize,
-) -> Result<Refined, LaserError> {
+) -> Result<Refined, HandEyeError> {
     let problem = pose_problem(poses, initial, weight, frame);
     let report = LevenbergMarquardt::default()
         .max_iterations(max_iterations)

@@ -1,6 +1,6 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use super::closed::{q_left, w_right};
+use super::dornaika_horaud::{q_left, w_right};
 use super::*;
 use nalgebra::{DVector, Point2, Point3, Translation3, UnitQuaternion, Vector4};
 use proptest::prelude::*;
@@ -310,7 +310,7 @@ fn degenerate_data_is_an_error() {
     let poses = exact_poses(&random_robot(&mut rng, 6), &truth());
     assert!(matches!(
         calibrate(&poses[..2], &cfg),
-        Err(LaserError::NotEnoughPoints { needed: 3, got: 2 })
+        Err(HandEyeError::NotEnoughPoints { needed: 3, got: 2 })
     ));
     // All rotations about the base z axis.
     let about_z: Vec<_> = (0..6)
@@ -323,7 +323,7 @@ fn degenerate_data_is_an_error() {
         .collect();
     let e = calibrate(&exact_poses(&about_z, &truth()), &cfg).unwrap_err();
     match &e {
-        LaserError::Degenerate { reason } => {
+        HandEyeError::Degenerate { reason } => {
             assert!(
                 reason.contains("one axis") && reason.contains("second"),
                 "{reason}"
@@ -342,14 +342,14 @@ fn degenerate_data_is_an_error() {
         .collect();
     let e = calibrate(&exact_poses(&fixed, &truth()), &cfg).unwrap_err();
     assert!(
-        matches!(&e, LaserError::Degenerate { reason } if reason.contains("hardly rotates")),
+        matches!(&e, HandEyeError::Degenerate { reason } if reason.contains("hardly rotates")),
         "{e:?}"
     );
     let mut nan = poses.clone();
     nan[3].camera_from_target.translation.x = f64::NAN;
     assert!(matches!(
         calibrate(&nan, &cfg),
-        Err(LaserError::NonFinite {
+        Err(HandEyeError::NonFinite {
             what: "camera_from_target",
             index: 3
         })
@@ -562,17 +562,17 @@ fn reprojection_bad_input_is_an_error() {
     let t = truth();
     assert!(matches!(
         refine_reprojection(&cam, &pts, &vs[..2], &t, &cfg),
-        Err(LaserError::NotEnoughPoints { needed: 3, got: 2 })
+        Err(HandEyeError::NotEnoughPoints { needed: 3, got: 2 })
     ));
     assert!(matches!(
         refine_reprojection(&cam, &pts[..10], &vs, &t, &cfg),
-        Err(LaserError::LengthMismatch { .. })
+        Err(HandEyeError::LengthMismatch { .. })
     ));
     let mut bad = vs.clone();
     bad[1].pixels[3] = Some(Point2::new(f64::NAN, 1.0));
     assert!(matches!(
         refine_reprojection(&cam, &pts, &bad, &t, &cfg),
-        Err(LaserError::NonFinite {
+        Err(HandEyeError::NonFinite {
             what: "pixels",
             index: 1
         })

@@ -19,8 +19,9 @@ use spotcal_geometry::lsq::{LevenbergMarquardt, Problem};
 use spotcal_geometry::rotation::skew;
 
 use super::refine::Parametrisation;
-use super::{HandEyeConfig, HandEyeStd, HandEyeTransforms, check_rotation_spread, finite};
-use crate::LaserError;
+use super::{HandEyeConfig, HandEyeStd, HandEyeTransforms};
+use crate::checks::{check_rotation_spread, finite};
+use crate::HandEyeError;
 
 /// One image: the robot pose and the target points' pixels in it.
 #[derive(Debug, Clone, PartialEq)]
@@ -120,13 +121,13 @@ impl ReprojectionCalibration {
 /// reprojection error of `target_points` (target frame, mm, exact) in every view.
 ///
 /// # Errors
-/// - [`LaserError::NotEnoughPoints`]: fewer than 3 views, or fewer than 6 observations.
-/// - [`LaserError::LengthMismatch`]: a view's `pixels` differs in length from
+/// - [`HandEyeError::NotEnoughPoints`]: fewer than 3 views, or fewer than 6 observations.
+/// - [`HandEyeError::LengthMismatch`]: a view's `pixels` differs in length from
 ///   `target_points`.
-/// - [`LaserError::NonFinite`] in the points, pixels, robot poses or `initial`.
-/// - [`LaserError::Degenerate`] when the robot rotations do not span two axes or the
+/// - [`HandEyeError::NonFinite`] in the points, pixels, robot poses or `initial`.
+/// - [`HandEyeError::Degenerate`] when the robot rotations do not span two axes or the
 ///   normal equations are singular at the solution.
-/// - [`LaserError::Geometry`]: a bad `pixel_sigma`; a target point behind the camera at
+/// - [`HandEyeError::Geometry`]: a bad `pixel_sigma`; a target point behind the camera at
 ///   the start.
 pub fn refine_reprojection(
     camera: &Camera,
@@ -134,9 +135,9 @@ pub fn refine_reprojection(
     views: &[ReprojectionView],
     initial: &HandEyeTransforms,
     config: &ReprojectionConfig,
-) -> Result<ReprojectionCalibration, LaserError> {
+) -> Result<ReprojectionCalibration, HandEyeError> {
     if views.len() < 3 {
-        return Err(LaserError::NotEnoughPoints {
+        return Err(HandEyeError::NotEnoughPoints {
             needed: 3,
             got: views.len(),
         });
@@ -145,7 +146,7 @@ pub fn refine_reprojection(
         .iter()
         .position(|p| p.iter().any(|c| !c.is_finite()))
     {
-        return Err(LaserError::NonFinite {
+        return Err(HandEyeError::NonFinite {
             what: "target points",
             index,
         });
@@ -153,14 +154,14 @@ pub fn refine_reprojection(
     let mut obs = Vec::new();
     for (i, v) in views.iter().enumerate() {
         if v.pixels.len() != target_points.len() {
-            return Err(LaserError::LengthMismatch {
+            return Err(HandEyeError::LengthMismatch {
                 what: "view pixels and target points",
                 left: v.pixels.len(),
                 right: target_points.len(),
             });
         }
         if !finite(&v.base_from_ee) {
-            return Err(LaserError::NonFinite {
+            return Err(HandEyeError::NonFinite {
                 what: "base_from_ee",
                 index: i,
             });
@@ -168,7 +169,7 @@ pub fn refine_reprojection(
         for (k, p) in v.pixels.iter().enumerate() {
             if let Some(p) = p {
                 if !(p.x.is_finite() && p.y.is_finite()) {
-                    return Err(LaserError::NonFinite {
+                    return Err(HandEyeError::NonFinite {
                         what: "pixels",
                         index: i,
                     });
@@ -182,13 +183,13 @@ pub fn refine_reprojection(
         }
     }
     if obs.len() < 6 {
-        return Err(LaserError::NotEnoughPoints {
+        return Err(HandEyeError::NotEnoughPoints {
             needed: 6,
             got: obs.len(),
         });
     }
     if !finite(&initial.camera_from_base) || !finite(&initial.ee_from_target) {
-        return Err(LaserError::NonFinite {
+        return Err(HandEyeError::NonFinite {
             what: "initial transforms",
             index: 0,
         });
@@ -196,11 +197,10 @@ pub fn refine_reprojection(
     if let Some(s) = config.pixel_sigma
         && !(s.is_finite() && s > 0.0)
     {
-        return Err(spotcal_geometry::GeometryError::InvalidParameter {
+        return Err(HandEyeError::InvalidParameter {
             name: "pixel_sigma",
             reason: format!("must be finite and positive, got {s}"),
-        }
-        .into());
+        });
     }
     let spread = HandEyeConfig::default().min_rotation_spread(config.min_rotation_spread);
     check_rotation_spread(views.iter().map(|v| &v.base_from_ee), &spread)?;

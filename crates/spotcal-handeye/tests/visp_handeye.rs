@@ -14,7 +14,7 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use spotcal_laser::handeye::{
+use spotcal_handeye::{
     HandEyeConfig, HandEyePose, ResidualFrame, calibrate, pose_residuals, rms,
 };
 

@@ -37,7 +37,7 @@ use nalgebra::{
 };
 
 use super::{HandEyePose, HandEyeTransforms};
-use crate::LaserError;
+use crate::HandEyeError;
 
 type Matrix8 = SMatrix<f64, 8, 8>;
 
@@ -76,14 +76,14 @@ fn unit(v: &Vector4<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(v[0], v[1], v[2], v[3]))
 }
 
-fn degenerate(reason: &str) -> LaserError {
-    LaserError::Degenerate {
+fn degenerate(reason: &str) -> HandEyeError {
+    HandEyeError::Degenerate {
         reason: reason.into(),
     }
 }
 
 /// The closed form; the caller has validated the input and the rotation spread.
-pub(super) fn dornaika_horaud(poses: &[HandEyePose]) -> Result<HandEyeTransforms, LaserError> {
+pub(super) fn dornaika_horaud(poses: &[HandEyePose]) -> Result<HandEyeTransforms, HandEyeError> {
     let n = poses.len();
     let a: Vec<Vector4<f64>> = poses
         .iter()
@@ -161,7 +161,7 @@ fn solve_rotations(
     qb: &[Matrix4<f64>],
     signs: &[f64],
     n: usize,
-) -> Result<(Vector4<f64>, Vector4<f64>), LaserError> {
+) -> Result<(Vector4<f64>, Vector4<f64>), HandEyeError> {
     let mut c = Matrix4::<f64>::zeros();
     for i in 0..n {
         c += wa[i].transpose() * qb[i] * signs[i];
