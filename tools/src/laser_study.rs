@@ -17,9 +17,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use spotcal::geometry::pnp::{PnpConfig, solve_pnp};
 use spotcal::geometry::rotation::rotation_vector_from_rotation;
-use spotcal::handeye::{
-    self, HandEyeConfig, HandEyePose, ReprojectionConfig, ReprojectionView,
-};
+use spotcal::handeye::{self, HandEyeConfig, HandEyePose, ReprojectionConfig, ReprojectionView};
 use spotcal::laser::{CalibrationConfig, RelativeErrors, calibrate, plan_precision};
 
 use crate::laser_scene::{

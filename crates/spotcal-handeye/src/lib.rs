@@ -6,6 +6,8 @@
 //!   closed form, refinement on the pose residuals with variance-component weighting and
 //!   covariance, maximum-likelihood refinement on the reprojection errors. Its items are
 //!   re-exported at the crate root.
+//! - [`axxb`]: hand-eye calibration `AX = XB`, eye-in-hand (Park & Martin 1994 closed form,
+//!   then refinement on the absolute pose residuals with covariance).
 //!
 //! # Conventions
 //!
@@ -18,14 +20,17 @@
 
 mod checks;
 mod error;
+#[cfg(test)]
+mod test_support;
 
+pub mod axxb;
 pub mod axyb;
 
 pub use axyb::{
     DEFAULT_ROTATION_WEIGHT, HandEyeCalibration, HandEyeConfig, HandEyePose, HandEyeStd,
-    HandEyeTransforms, PoseResidual, ReprojectionCalibration, ReprojectionConfig,
-    ReprojectionView, ResidualFrame, ResidualRms, TransformStd, calibrate, closed_form,
-    pose_residuals, refine_reprojection, rms,
+    HandEyeTransforms, PoseResidual, ReprojectionCalibration, ReprojectionConfig, ReprojectionView,
+    ResidualFrame, ResidualRms, TransformStd, calibrate, closed_form, pose_residuals,
+    refine_reprojection, rms,
 };
 pub use error::{HandEyeError, Result};
 

@@ -14,9 +14,7 @@
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use spotcal_handeye::{
-    HandEyeConfig, HandEyePose, ResidualFrame, calibrate, pose_residuals, rms,
-};
+use spotcal_handeye::{HandEyeConfig, HandEyePose, ResidualFrame, calibrate, pose_residuals, rms};
 
 fn data_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/realdata/visp-handeye-2018")
@@ -195,4 +193,53 @@ fn visp_eye_in_hand() {
     for r in &cal.residuals {
         assert!(r.translation.norm() < 10.0 && r.rotation_rad.norm().to_degrees() < 2.0);
     }
+}
+
+/// The same set in its natural eye-in-hand form, `AX = XB`: robot poses `fMe_i` and
+/// camera measurements `cMo_i` as ViSP gives them, default options.
+#[test]
+fn visp_eye_in_hand_axxb() {
+    let dir = data_dir();
+    if !dir.is_dir() {
+        println!("skipped: {} not found", dir.display());
+        return;
+    }
+    let poses: Vec<HandEyePose> = (1..=8)
+        .map(|i| {
+            HandEyePose::new(
+                read_pose(&dir.join(format!("pose_fPe_{i}.yaml"))),
+                read_pose(&dir.join(format!("pose_cPo_{i}.yaml"))),
+            )
+        })
+        .collect();
+    let cal = spotcal_handeye::axxb::calibrate(&poses, &HandEyeConfig::default()).unwrap();
+    assert!(cal.converged);
+    let published = Isometry3::from_parts(
+        Translation3::new(53.45567035, -9.516983454, -45.10223842),
+        UnitQuaternion::from_scaled_axis(Vector3::new(-0.0234728216, -0.07938837693, 1.574587196)),
+    );
+    let e = cal.ee_from_camera;
+    let dt = (e.translation.vector - published.translation.vector).norm();
+    let dr = e.rotation.angle_to(&published.rotation);
+    let c = cal.closed_form.ee_from_camera;
+    let dtc = (c.translation.vector - published.translation.vector).norm();
+    let drc = c.rotation.angle_to(&published.rotation);
+    let s = cal.std.ee_from_camera;
+    println!(
+        "AX=XB eMc vs published: refined {dt:.3} mm {:.4} deg; Park-Martin {dtc:.3} mm {:.4} deg",
+        dr.to_degrees(),
+        drc.to_degrees()
+    );
+    println!(
+        "std eMc: t ({:.3}, {:.3}, {:.3}) mm, rot ({:.4}, {:.4}, {:.4}) deg; RMS residual {:.3} mm {:.3} deg",
+        s.translation.x,
+        s.translation.y,
+        s.translation.z,
+        s.rotation_rad.x.to_degrees(),
+        s.rotation_rad.y.to_degrees(),
+        s.rotation_rad.z.to_degrees(),
+        cal.rms.translation,
+        cal.rms.rotation_rad.to_degrees()
+    );
+    assert!(dt < 1.5 && dr.to_degrees() < 0.3, "eMc: {dt} mm, {dr} rad");
 }

@@ -23,8 +23,8 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector2};
 use spotcal_geometry::GeometryError;
-use spotcal_geometry::lsq::{LevenbergMarquardt, Problem};
 use spotcal_geometry::PlanarPose;
+use spotcal_geometry::lsq::{LevenbergMarquardt, Problem};
 
 use crate::geometry::{Geometry, PARAM_COUNT, PARAMS_PER_LEG, cross};
 use crate::ik::{self, perp, rot};

@@ -49,7 +49,9 @@ fn dk_error(g: &Geometry, truth: &Geometry, held: &[PlanarPose]) -> (f64, f64) {
         let m = inverse(truth, p).unwrap().readings;
         let e = direct_nearest(g, &m, p).unwrap().unwrap();
         worst.0 = worst.0.max((e.a - p.a).hypot(e.b - p.b));
-        worst.1 = worst.1.max(spotcal_geometry::planar_pose::wrap(e.phi - p.phi).abs());
+        worst.1 = worst
+            .1
+            .max(spotcal_geometry::planar_pose::wrap(e.phi - p.phi).abs());
     }
     worst
 }

@@ -6,10 +6,10 @@ use spotcal_geometry::camera::Camera;
 use spotcal_geometry::homography::{Homography, MlConfig, harker, refine_ml};
 use spotcal_spots::Spot;
 
+use crate::PlanarPose;
 use crate::contour_refine::{ContourRefineConfig, LedContour, refine_on_contours};
 use crate::identify::{self, Match};
 use crate::layout::LedLayout;
-use crate::PlanarPose;
 use crate::{PlanarError, Result};
 
 /// How `ff_from_image` is estimated after the Harker-O'Leary closed form.

@@ -5,9 +5,9 @@
 use nalgebra::{DMatrix, Matrix2, Matrix3, Point2, SMatrix};
 use spotcal_spots::Spot;
 
+use crate::PlanarPose;
 use crate::calibrate::{Calibration, CalibrationMethod, undistort};
 use crate::identify;
-use crate::PlanarPose;
 use crate::pose::fit_pose;
 use crate::{PlanarError, Result};
 

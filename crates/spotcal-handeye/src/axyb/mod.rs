@@ -42,7 +42,7 @@ use nalgebra::{Isometry3, SMatrix, Vector3};
 use spotcal_geometry::rotation::rotation_vector_from_rotation;
 
 use crate::HandEyeError;
-use crate::checks::{check_rotation_spread, validate};
+use crate::checks::{check_rotation_spread, finite, validate};
 
 /// Default length-per-radian weight when it cannot be derived from the data, mm/rad.
 pub const DEFAULT_ROTATION_WEIGHT: f64 = 100.0;
@@ -157,7 +157,7 @@ pub struct HandEyeStd {
 }
 
 impl HandEyeStd {
-    fn from_covariance(c: &SMatrix<f64, 12, 12>) -> Self {
+    pub(crate) fn from_covariance(c: &SMatrix<f64, 12, 12>) -> Self {
         let s = |k: usize| c[(k, k)].max(0.0).sqrt();
         let v = |k: usize| Vector3::new(s(k), s(k + 1), s(k + 2));
         Self {
@@ -293,20 +293,46 @@ pub fn closed_form(
 ///
 /// # Errors
 /// As [`closed_form`]; also [`HandEyeError::Degenerate`] when the refined normal equations
-/// are singular, and [`HandEyeError::Geometry`] for an invalid weight.
+/// are singular, and [`HandEyeError::InvalidParameter`] for an invalid weight.
 pub fn calibrate(
     poses: &[HandEyePose],
     config: &HandEyeConfig,
 ) -> Result<HandEyeCalibration, HandEyeError> {
-    if let Some(w) = config.rotation_weight
-        && !(w.is_finite() && w > 0.0)
-    {
-        return Err(HandEyeError::InvalidParameter {
+    check_rotation_weight(config)?;
+    let initial = closed_form(poses, config)?;
+    refine(poses, &initial, config)
+}
+
+fn check_rotation_weight(config: &HandEyeConfig) -> Result<(), HandEyeError> {
+    match config.rotation_weight {
+        Some(w) if !(w.is_finite() && w > 0.0) => Err(HandEyeError::InvalidParameter {
             name: "rotation_weight",
             reason: format!("must be finite and positive, got {w}"),
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// Levenberg-Marquardt on the pose residuals from `initial` (what [`calibrate`] does
+/// after the closed form); [`HandEyeCalibration::closed_form`] holds `initial`.
+///
+/// # Errors
+/// As [`calibrate`].
+pub fn refine(
+    poses: &[HandEyePose],
+    initial: &HandEyeTransforms,
+    config: &HandEyeConfig,
+) -> Result<HandEyeCalibration, HandEyeError> {
+    check_rotation_weight(config)?;
+    validate(poses)?;
+    check_rotation_spread(poses.iter().map(|p| &p.base_from_ee), config)?;
+    if !finite(&initial.camera_from_base) || !finite(&initial.ee_from_target) {
+        return Err(HandEyeError::NonFinite {
+            what: "initial transforms",
+            index: 0,
         });
     }
-    let initial = closed_form(poses, config)?;
+    let initial = *initial;
     let frame = config.residual_frame;
     let mut weight = match config.rotation_weight {
         Some(w) => w,

@@ -20,8 +20,8 @@ use spotcal_geometry::rotation::skew;
 
 use super::refine::Parametrisation;
 use super::{HandEyeConfig, HandEyeStd, HandEyeTransforms};
-use crate::checks::{check_rotation_spread, finite};
 use crate::HandEyeError;
+use crate::checks::{check_rotation_spread, finite};
 
 /// One image: the robot pose and the target points' pixels in it.
 #[derive(Debug, Clone, PartialEq)]

@@ -11,6 +11,8 @@ use spotcal_geometry::camera::{Camera, Distortion, Intrinsics};
 use spotcal_geometry::pnp::{PnpConfig, solve_pnp};
 use spotcal_geometry::rotation::EulerZyx;
 
+use crate::test_support::{error, random_axis, random_robot, random_rotation};
+
 /// Hu & Chang's ee_from_target: ZYX (-10, -20, -45) deg, T = (50, -20, 70) mm.
 fn hu_chang_x() -> Isometry3<f64> {
     let r = EulerZyx::from_degrees(-10.0, -20.0, -45.0).to_rotation();
@@ -32,61 +34,11 @@ fn truth() -> HandEyeTransforms {
     HandEyeTransforms::new(true_y(), hu_chang_x())
 }
 
-fn random_axis(rng: &mut ChaCha8Rng) -> Vector3<f64> {
-    loop {
-        let v = Vector3::new(
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-            rng.random_range(-1.0..1.0),
-        );
-        let n = v.norm();
-        if n > 0.1 && n <= 1.0 {
-            return v / n;
-        }
-    }
-}
-
-/// A rotation about a random axis by an angle of magnitude in [lo, hi] degrees.
-fn random_rotation(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> UnitQuaternion<f64> {
-    let sign = if rng.random_range(0.0..1.0) < 0.5 {
-        -1.0
-    } else {
-        1.0
-    };
-    let angle = sign * rng.random_range(lo..hi).to_radians();
-    UnitQuaternion::from_scaled_axis(random_axis(rng) * angle)
-}
-
-/// Robot poses with random axes, angles within ±15..±60 deg, random translations.
-fn random_robot(rng: &mut ChaCha8Rng, n: usize) -> Vec<Isometry3<f64>> {
-    (0..n)
-        .map(|_| {
-            Isometry3::from_parts(
-                Translation3::new(
-                    rng.random_range(-300.0..300.0),
-                    rng.random_range(-300.0..300.0),
-                    rng.random_range(300.0..700.0),
-                ),
-                random_rotation(rng, 15.0, 60.0),
-            )
-        })
-        .collect()
-}
-
 fn exact_poses(robot: &[Isometry3<f64>], t: &HandEyeTransforms) -> Vec<HandEyePose> {
     robot
         .iter()
         .map(|a| HandEyePose::new(*a, t.camera_from_target(a)))
         .collect()
-}
-
-/// (rotation error rad, translation error mm) of one transform.
-fn error(est: &Isometry3<f64>, truth: &Isometry3<f64>) -> (f64, f64) {
-    let d = truth.inverse() * est;
-    (
-        d.rotation.angle(),
-        (est.translation.vector - truth.translation.vector).norm(),
-    )
 }
 
 fn max_error(est: &HandEyeTransforms, truth: &HandEyeTransforms) -> f64 {

@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 use serde_json::json;
-use spotcal::io;
 use spotcal::handeye::{HandEyeConfig, HandEyeError, ResidualFrame, calibrate};
+use spotcal::io;
 
 use crate::Failure;
 
