@@ -452,6 +452,7 @@ impl PnpProblem<'_> {
 }
 
 impl Problem for PnpProblem<'_> {
+    type Error = GeometryError;
     fn residual_count(&self) -> usize {
         2 * self.object.len()
     }

@@ -56,3 +56,9 @@ pub enum HandEyeError {
 
 /// `Result` with [`HandEyeError`].
 pub type Result<T, E = HandEyeError> = std::result::Result<T, E>;
+
+impl From<spotcal_geometry::lsq::SolveError<HandEyeError>> for HandEyeError {
+    fn from(e: spotcal_geometry::lsq::SolveError<HandEyeError>) -> Self {
+        e.into_error()
+    }
+}

@@ -22,7 +22,6 @@
 //! O3 = sigma_min, O4 = sigma_min^2 / sigma_max, with the condition number.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector2};
-use spotcal_geometry::GeometryError;
 use spotcal_geometry::PlanarPose;
 use spotcal_geometry::lsq::{LevenbergMarquardt, Problem};
 
@@ -562,31 +561,23 @@ impl SubProblem<'_> {
     }
 }
 
-fn to_g(e: KinematicsError) -> GeometryError {
-    match e {
-        KinematicsError::Geometry(g) => g,
-        e => GeometryError::Degenerate {
-            reason: e.to_string(),
-        },
-    }
-}
-
 impl Problem for SubProblem<'_> {
+    type Error = KinematicsError;
     fn residual_count(&self) -> usize {
         3 * self.data.len()
     }
     fn parameter_count(&self) -> usize {
         self.selected.len()
     }
-    fn residuals(&self, x: &DVector<f64>, out: &mut DVector<f64>) -> spotcal_geometry::Result<()> {
-        let g = self.geometry(x).map_err(to_g)?;
-        let (r, _) = system(&g, self.data, self.weights, self.method).map_err(to_g)?;
+    fn residuals(&self, x: &DVector<f64>, out: &mut DVector<f64>) -> Result<()> {
+        let g = self.geometry(x)?;
+        let (r, _) = system(&g, self.data, self.weights, self.method)?;
         out.copy_from(&r);
         Ok(())
     }
-    fn jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) -> spotcal_geometry::Result<()> {
-        let g = self.geometry(x).map_err(to_g)?;
-        let (_, j) = system(&g, self.data, self.weights, self.method).map_err(to_g)?;
+    fn jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) -> Result<()> {
+        let g = self.geometry(x)?;
+        let (_, j) = system(&g, self.data, self.weights, self.method)?;
         for (k, &i) in self.selected.iter().enumerate() {
             // Residuals are measured minus model: the solver wants d r / d x.
             out.set_column(k, &j.column(i));

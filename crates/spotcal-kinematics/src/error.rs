@@ -63,3 +63,9 @@ pub enum KinematicsError {
 
 /// `Result` with [`KinematicsError`].
 pub type Result<T> = std::result::Result<T, KinematicsError>;
+
+impl From<spotcal_geometry::lsq::SolveError<KinematicsError>> for KinematicsError {
+    fn from(e: spotcal_geometry::lsq::SolveError<KinematicsError>) -> Self {
+        e.into_error()
+    }
+}

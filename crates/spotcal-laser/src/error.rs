@@ -89,3 +89,9 @@ pub enum LaserError {
 
 /// `Result` with [`LaserError`].
 pub type Result<T> = std::result::Result<T, LaserError>;
+
+impl From<spotcal_geometry::lsq::SolveError<LaserError>> for LaserError {
+    fn from(e: spotcal_geometry::lsq::SolveError<LaserError>) -> Self {
+        e.into_error()
+    }
+}

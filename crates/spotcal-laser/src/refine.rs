@@ -3,7 +3,6 @@
 //! [`spotcal_geometry::lsq`] solver and the exact Jacobian of [`crate::model`].
 
 use nalgebra::{DMatrix, DVector, Vector2};
-use spotcal_geometry::GeometryError;
 use spotcal_geometry::camera::Camera;
 use spotcal_geometry::lsq::{LevenbergMarquardt, Loss, Problem, Termination};
 
@@ -19,15 +18,6 @@ pub(crate) struct LaserProblem<'a> {
     pub reference: LaserParams,
 }
 
-fn to_geometry(e: LaserError) -> GeometryError {
-    match e {
-        LaserError::Geometry(g) => g,
-        e => GeometryError::Degenerate {
-            reason: e.to_string(),
-        },
-    }
-}
-
 fn delta_of(x: &DVector<f64>) -> [f64; PARAMETER_COUNT] {
     let mut d = [0.0; PARAMETER_COUNT];
     for (i, v) in d.iter_mut().enumerate() {
@@ -37,6 +27,7 @@ fn delta_of(x: &DVector<f64>) -> [f64; PARAMETER_COUNT] {
 }
 
 impl Problem for LaserProblem<'_> {
+    type Error = LaserError;
     fn residual_count(&self) -> usize {
         2 * self.used.len()
     }
@@ -46,25 +37,21 @@ impl Problem for LaserProblem<'_> {
     fn block_size(&self) -> usize {
         2
     }
-    fn residuals(&self, x: &DVector<f64>, out: &mut DVector<f64>) -> spotcal_geometry::Result<()> {
-        let local = Local::new(&self.reference, &delta_of(x)).map_err(to_geometry)?;
+    fn residuals(&self, x: &DVector<f64>, out: &mut DVector<f64>) -> Result<()> {
+        let local = Local::new(&self.reference, &delta_of(x))?;
         for (k, &i) in self.used.iter().enumerate() {
             let s = &self.samples[i];
-            let p = local
-                .pixel(self.camera, &s.base_from_ee)
-                .map_err(to_geometry)?;
+            let p = local.pixel(self.camera, &s.base_from_ee)?;
             out[2 * k] = p.x - s.pixel.x;
             out[2 * k + 1] = p.y - s.pixel.y;
         }
         Ok(())
     }
-    fn jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) -> spotcal_geometry::Result<()> {
-        let local = Local::new(&self.reference, &delta_of(x)).map_err(to_geometry)?;
+    fn jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) -> Result<()> {
+        let local = Local::new(&self.reference, &delta_of(x))?;
         for (k, &i) in self.used.iter().enumerate() {
             let s = &self.samples[i];
-            let p = local
-                .predict(self.camera, &s.base_from_ee)
-                .map_err(to_geometry)?;
+            let p = local.predict(self.camera, &s.base_from_ee)?;
             for c in 0..PARAMETER_COUNT {
                 out[(2 * k, c)] = p.jacobian[(0, c)];
                 out[(2 * k + 1, c)] = p.jacobian[(1, c)];

@@ -53,7 +53,6 @@
 //! OpenCV has no counterpart: `cv::findHomography` and its LM refinement only use point
 //! correspondences.
 
-use spotcal_geometry::GeometryError;
 use spotcal_geometry::homography::Homography;
 use spotcal_geometry::lsq::{LevenbergMarquardt, Problem, Report};
 use spotcal_geometry::nalgebra::{DMatrix, DVector, Matrix3, Point2, SMatrix, Vector2};
@@ -404,8 +403,8 @@ fn map(x: &DVector<f64>, p: &Point2<f64>) -> Option<(f64, f64, f64)> {
     Some((u, v, iw))
 }
 
-fn horizon_error() -> GeometryError {
-    GeometryError::Degenerate {
+fn horizon_error() -> PlanarError {
+    PlanarError::Degenerate {
         reason: "a contour point crossed the line at infinity".into(),
     }
 }
@@ -417,6 +416,7 @@ impl ContourProblem {
 }
 
 impl Problem for ContourProblem {
+    type Error = PlanarError;
     fn residual_count(&self) -> usize {
         self.contour.len() + 2 * self.centres.len()
     }
@@ -425,7 +425,7 @@ impl Problem for ContourProblem {
         8 + usize::from(self.estimate_offset)
     }
 
-    fn residuals(&self, x: &DVector<f64>, out: &mut DVector<f64>) -> spotcal_geometry::Result<()> {
+    fn residuals(&self, x: &DVector<f64>, out: &mut DVector<f64>) -> Result<()> {
         let (r, d) = (self.radius, self.offset(x));
         for (i, (p, c)) in self.contour.iter().enumerate() {
             let q = p + self.normals[i] * d;
@@ -441,7 +441,7 @@ impl Problem for ContourProblem {
         Ok(())
     }
 
-    fn jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) -> spotcal_geometry::Result<()> {
+    fn jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) -> Result<()> {
         // d(u, v)/dh = [[a b c 0 0 0 -u a -u b], [0 0 0 a b c -v a -v b]] with
         // (a, b, c) = (p_x, p_y, 1) / w; e = |(u, v) - X| - r - dr has gradient
         // n^T d(u, v)/dh with n the unit vector from X to (u, v), and -1 for dr.

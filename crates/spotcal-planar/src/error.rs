@@ -53,3 +53,9 @@ pub enum PlanarError {
 
 /// Result alias for this crate.
 pub type Result<T, E = PlanarError> = std::result::Result<T, E>;
+
+impl From<spotcal_geometry::lsq::SolveError<PlanarError>> for PlanarError {
+    fn from(e: spotcal_geometry::lsq::SolveError<PlanarError>) -> Self {
+        e.into_error()
+    }
+}

@@ -3,7 +3,6 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::Problem;
-use crate::Result;
 
 /// Outcome of [`check_jacobian`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,11 +20,14 @@ pub struct JacobianCheck {
 
 /// Compare the problem's analytic Jacobian at `x` with central differences of step
 /// `relative_step * max(|x_j|, 1)`.
+///
+/// # Errors
+/// The problem's own error when `x` or a differenced point is outside its domain.
 pub fn check_jacobian<P: Problem + ?Sized>(
     problem: &P,
     x: &DVector<f64>,
     relative_step: f64,
-) -> Result<JacobianCheck> {
+) -> Result<JacobianCheck, P::Error> {
     let (m, n) = (problem.residual_count(), problem.parameter_count());
     let mut analytic = DMatrix::zeros(m, n);
     problem.jacobian(x, &mut analytic)?;

@@ -20,20 +20,55 @@ use nalgebra::{DMatrix, DVector};
 use crate::{GeometryError, Result};
 
 /// A least-squares problem `min_x 1/2 sum_b rho(|r_b(x)|^2)` over residual blocks `r_b`.
+///
+/// The problem reports points outside its model's domain in its own error type, which
+/// [`LevenbergMarquardt::solve`] hands back unchanged in [`SolveError::Problem`]: a
+/// kinematic or laser model's errors stay typed through the solver.
 pub trait Problem {
+    /// The problem's error: what `residuals` and `jacobian` return outside the domain.
+    type Error;
     /// Number of residuals m.
     fn residual_count(&self) -> usize;
     /// Number of parameters n.
     fn parameter_count(&self) -> usize;
     /// Residuals at `x` into `out` (length m). An error means `x` is outside the model's
     /// domain; the solver then rejects the step (or fails if it is the start point).
-    fn residuals(&self, x: &DVector<f64>, out: &mut DVector<f64>) -> Result<()>;
+    fn residuals(&self, x: &DVector<f64>, out: &mut DVector<f64>) -> Result<(), Self::Error>;
     /// Jacobian `d r / d x` at `x` into `out` (m x n).
-    fn jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) -> Result<()>;
+    fn jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) -> Result<(), Self::Error>;
     /// Residuals per robust-loss block (e.g. 2 for an image point). Default 1.
     /// `residual_count` must be a multiple of it.
     fn block_size(&self) -> usize {
         1
+    }
+}
+
+/// An error of [`LevenbergMarquardt::solve`]: the solver's own, or the problem's.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SolveError<E> {
+    /// The solver refused the problem or its start (lengths, loss, non-finite residuals).
+    #[error(transparent)]
+    Solver(#[from] GeometryError),
+    /// The problem's own error (the start point outside its domain).
+    #[error(transparent)]
+    Problem(E),
+}
+
+impl<E: From<GeometryError>> SolveError<E> {
+    /// One error type for the caller: the problem's error as it is, the solver's
+    /// converted by `From` (every spotcal error wraps [`GeometryError`]).
+    pub fn into_error(self) -> E {
+        match self {
+            SolveError::Solver(e) => e.into(),
+            SolveError::Problem(e) => e,
+        }
+    }
+}
+
+impl From<SolveError<GeometryError>> for GeometryError {
+    fn from(e: SolveError<GeometryError>) -> Self {
+        e.into_error()
     }
 }
 
@@ -212,19 +247,25 @@ impl LevenbergMarquardt {
 
     /// Minimise from `x0`.
     ///
-    /// Errors: [`GeometryError::LengthMismatch`] if `x0` has the wrong length or the
-    /// block size does not divide m; [`GeometryError::NotEnoughPoints`] if m < n; the
-    /// problem's own error if the start point is outside its domain;
-    /// [`GeometryError::NonFinite`] if the start produces non-finite residuals.
+    /// Errors ([`SolveError::Solver`]): [`GeometryError::LengthMismatch`] if `x0` has the
+    /// wrong length or the block size does not divide m; [`GeometryError::NotEnoughPoints`]
+    /// if m < n; [`GeometryError::NonFinite`] if the start produces non-finite residuals.
+    /// [`SolveError::Problem`]: the problem's own error if the start point (or the
+    /// accepted solution, when its Jacobian is evaluated) is outside its domain.
     /// Non-convergence is not an error: see [`Report::termination`].
-    pub fn solve<P: Problem + ?Sized>(&self, problem: &P, x0: DVector<f64>) -> Result<Report> {
+    pub fn solve<P: Problem + ?Sized>(
+        &self,
+        problem: &P,
+        x0: DVector<f64>,
+    ) -> Result<Report, SolveError<P::Error>> {
         let (m, n) = (problem.residual_count(), problem.parameter_count());
         if x0.len() != n {
             return Err(GeometryError::LengthMismatch {
                 what: "start point and parameter count",
                 left: x0.len(),
                 right: n,
-            });
+            }
+            .into());
         }
         let bs = problem.block_size().max(1);
         if m % bs != 0 {
@@ -232,21 +273,23 @@ impl LevenbergMarquardt {
                 what: "residual count and block size",
                 left: m,
                 right: bs,
-            });
+            }
+            .into());
         }
         if m < n {
-            return Err(GeometryError::NotEnoughPoints { needed: n, got: m });
+            return Err(GeometryError::NotEnoughPoints { needed: n, got: m }.into());
         }
         self.loss.validate()?;
         let blocks = m / bs;
         let mut x = x0;
         let mut r = DVector::zeros(m);
-        problem.residuals(&x, &mut r)?;
+        problem.residuals(&x, &mut r).map_err(SolveError::Problem)?;
         if let Some(i) = r.iter().position(|v| !v.is_finite()) {
             return Err(GeometryError::NonFinite {
                 what: "residuals at the start point",
                 index: i,
-            });
+            }
+            .into());
         }
         let mut evaluations = 1;
         let mut w = DVector::from_element(blocks, 1.0);
@@ -259,7 +302,7 @@ impl LevenbergMarquardt {
         let mut nu = 2.0;
         let mut iterations = 0;
         let (jtj, termination) = loop {
-            problem.jacobian(&x, &mut j)?;
+            problem.jacobian(&x, &mut j).map_err(SolveError::Problem)?;
             iterations += 1;
             let (jtj, g) = weighted_normal_equations(&j, &r, &w, bs);
             if cost == 0.0 {
@@ -342,7 +385,7 @@ impl LevenbergMarquardt {
                 None => break (jtj, Termination::Stalled),
                 Some(Some(t)) => {
                     // Recompute J^T J at the accepted point for the covariance.
-                    problem.jacobian(&x, &mut j)?;
+                    problem.jacobian(&x, &mut j).map_err(SolveError::Problem)?;
                     let (jtj, _) = weighted_normal_equations(&j, &r, &w, bs);
                     break (jtj, t);
                 }
@@ -399,6 +442,7 @@ mod tests {
     }
 
     impl Problem for Exp {
+        type Error = GeometryError;
         fn residual_count(&self) -> usize {
             self.t.len()
         }
@@ -502,7 +546,7 @@ mod tests {
         };
         assert!(matches!(
             LevenbergMarquardt::default().solve(&tiny, DVector::zeros(2)),
-            Err(GeometryError::NotEnoughPoints { .. })
+            Err(SolveError::Solver(GeometryError::NotEnoughPoints { .. }))
         ));
         assert!(
             LevenbergMarquardt::default()

@@ -144,6 +144,7 @@ struct PoseProblem<'a> {
 }
 
 impl Problem for PoseProblem<'_> {
+    type Error = HandEyeError;
     fn residual_count(&self) -> usize {
         6 * self.poses.len()
     }
@@ -153,7 +154,7 @@ impl Problem for PoseProblem<'_> {
     fn block_size(&self) -> usize {
         6
     }
-    fn residuals(&self, x: &DVector<f64>, out: &mut DVector<f64>) -> spotcal_geometry::Result<()> {
+    fn residuals(&self, x: &DVector<f64>, out: &mut DVector<f64>) -> Result<(), HandEyeError> {
         let s = self.param.state(x);
         for (i, (ra, ta, rb, tb)) in self.data.iter().enumerate() {
             let t_hat = s.ry * (ra * s.tx + ta) + s.ty;
@@ -175,7 +176,7 @@ impl Problem for PoseProblem<'_> {
         }
         Ok(())
     }
-    fn jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) -> spotcal_geometry::Result<()> {
+    fn jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) -> Result<(), HandEyeError> {
         let s = self.param.state(x);
         out.fill(0.0);
         for (i, (ra, ta, rb, tb)) in self.data.iter().enumerate() {

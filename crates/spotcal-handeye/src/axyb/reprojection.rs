@@ -261,6 +261,7 @@ struct ReprojectionProblem<'a> {
 }
 
 impl Problem for ReprojectionProblem<'_> {
+    type Error = HandEyeError;
     fn residual_count(&self) -> usize {
         2 * self.obs.len()
     }
@@ -270,7 +271,7 @@ impl Problem for ReprojectionProblem<'_> {
     fn block_size(&self) -> usize {
         2
     }
-    fn residuals(&self, x: &DVector<f64>, out: &mut DVector<f64>) -> spotcal_geometry::Result<()> {
+    fn residuals(&self, x: &DVector<f64>, out: &mut DVector<f64>) -> Result<(), HandEyeError> {
         let s = self.param.state(x);
         for (j, o) in self.obs.iter().enumerate() {
             let (ra, ta) = &self.robot[o.view];
@@ -282,7 +283,7 @@ impl Problem for ReprojectionProblem<'_> {
         }
         Ok(())
     }
-    fn jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) -> spotcal_geometry::Result<()> {
+    fn jacobian(&self, x: &DVector<f64>, out: &mut DMatrix<f64>) -> Result<(), HandEyeError> {
         let s = self.param.state(x);
         for (j, o) in self.obs.iter().enumerate() {
             let (ra, ta) = &self.robot[o.view];
