@@ -149,7 +149,7 @@ impl Written {
     }
     fn image(&mut self, name: &str, px: &[f64], width: u32, height: u32) -> Result<(), String> {
         let p = self.record(name);
-        spotcal::spots::render::to_gray8(px, width, height)
+        spotcal::render::to_gray8(px, width, height)
             .map_err(|e| e.to_string())?
             .save(&p)
             .map_err(|e| format!("{}: {e}", p.display()))

@@ -8,7 +8,7 @@ use spotcal::geometry::nalgebra::{
     Isometry3, Matrix3, Point2, Translation3, UnitQuaternion, Vector3,
 };
 use spotcal::planar::{LedLayout, PlanarPose};
-use spotcal::spots::render::{PlaneDisc, SpotScene, render};
+use spotcal::render::{PlaneDisc, SpotScene, render};
 
 /// Camera and rendering settings (defaults: the paper's scale).
 #[derive(Debug, Clone, Copy)]

@@ -437,11 +437,11 @@ fn render_leds(a: &LedArgs) -> Result<(), String> {
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
     let px = cam.render(&layout, &pose, &hidden, a.strays, &mut rng)?;
     match a.bit_depth {
-        8 => spotcal::spots::render::to_gray8(&px, cam.width, cam.height)
+        8 => spotcal::render::to_gray8(&px, cam.width, cam.height)
             .map_err(|e| e.to_string())?
             .save(&a.output)
             .map_err(|e| e.to_string())?,
-        16 => spotcal::spots::render::to_gray16(&px, cam.width, cam.height, 257.0)
+        16 => spotcal::render::to_gray16(&px, cam.width, cam.height, 257.0)
             .map_err(|e| e.to_string())?
             .save(&a.output)
             .map_err(|e| e.to_string())?,

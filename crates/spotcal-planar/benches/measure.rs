@@ -14,7 +14,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use spotcal_planar::{CalibrationConfig, LedLayout, PlanarPose, calibrate, measure};
-use spotcal_spots::render::{PlaneDisc, SpotScene, render};
+use spotcal_render::{PlaneDisc, SpotScene, render};
 use spotcal_spots::{Detector, DetectorConfig, FrameView};
 
 #[path = "../tests/common/mod.rs"]

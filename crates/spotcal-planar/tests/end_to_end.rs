@@ -12,7 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use spotcal_planar::{
     CalibrationConfig, CalibrationMethod, LedLayout, PlanarPose, calibrate, measure,
 };
-use spotcal_spots::render::{PlaneDisc, SpotScene, render};
+use spotcal_render::{PlaneDisc, SpotScene, render};
 use spotcal_spots::{Detector, DetectorConfig, FrameView};
 
 mod common;

@@ -18,7 +18,7 @@ use imageproc::region_labelling::{Connectivity, connected_components};
 use nalgebra::Point2;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use spotcal_spots::render::{Disc, SpotScene, render};
+use spotcal_render::{Disc, SpotScene, render};
 use spotcal_spots::{Detector, DetectorConfig, FrameView};
 
 fn frame() -> Vec<u8> {

@@ -44,9 +44,6 @@ pub enum SpotsError {
         /// What was looked for.
         reason: String,
     },
-    /// An error from the synthetic renderer.
-    #[error(transparent)]
-    Render(#[from] crate::render::RenderError),
 }
 
 /// Result alias for this crate.

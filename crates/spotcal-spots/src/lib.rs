@@ -19,8 +19,8 @@
 //! # Ok(()) }
 //! ```
 //!
-//! [`render`] is the forward model of spot images (exact disc coverage, Gaussian blur,
-//! read noise, quantisation): the tests and `spotcal-tools` make their images with it.
+//! The forward model of spot images the tests are made with is the separate crate
+//! `spotcal-render`.
 //!
 //! # Conventions
 //!
@@ -42,7 +42,6 @@ mod spot;
 
 pub mod contour;
 pub mod ellipse;
-pub mod render;
 
 pub use background::Background;
 pub use detector::{CentreChoice, Detector, DetectorConfig, LaserConfig, Polarity, Threshold};

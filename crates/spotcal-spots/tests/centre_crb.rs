@@ -14,7 +14,7 @@
 use nalgebra::{DMatrix, Point2};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use spotcal_spots::render::{Disc, SpotScene, render, render_ideal};
+use spotcal_render::{Disc, SpotScene, render, render_ideal};
 use spotcal_spots::{Detector, DetectorConfig, FrameView};
 
 const AMPLITUDE: f64 = 208.0;

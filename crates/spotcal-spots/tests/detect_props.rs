@@ -8,7 +8,7 @@ use nalgebra::Point2;
 use proptest::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use spotcal_spots::render::{Disc, SpotScene, render};
+use spotcal_render::{Disc, SpotScene, render};
 use spotcal_spots::{
     Detector, DetectorConfig, Frame, FrameView, LaserConfig, Polarity, SpotsError,
 };
@@ -100,7 +100,7 @@ fn truncated_and_non_image_files_are_errors() {
         amplitude: 200.0,
     });
     let px = render(&scene, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
-    let img = spotcal_spots::render::to_gray8(&px, 32, 32).unwrap();
+    let img = spotcal_render::to_gray8(&px, 32, 32).unwrap();
     let mut png = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
         .unwrap();

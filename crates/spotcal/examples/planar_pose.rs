@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use spotcal::geometry::nalgebra::Matrix3;
 use spotcal::planar::{CalibrationConfig, Led, LedLayout, PlanarPose, calibrate, measure};
 use spotcal::prelude::*;
-use spotcal::spots::render::{PlaneDisc, SpotScene, render};
+use spotcal::render::{PlaneDisc, SpotScene, render};
 
 fn shoot(
     layout: &LedLayout,

@@ -7,6 +7,7 @@
 //! |---|---|---|
 //! | [`geometry`] | `spotcal-geometry` | homographies, camera model, rotations, rigid fits, least squares |
 //! | [`spots`] | `spotcal-spots` | bright-spot detection, sub-pixel centres and contours |
+//! | [`render`] | `spotcal-render` | synthetic spot and LED-plate images (the forward model) |
 //! | [`planar`] | `spotcal-planar` | LED layout, identification, camera calibration, planar pose |
 //! | [`laser`] | `spotcal-laser` | laser eye-to-hand-workspace calibration |
 //! | [`handeye`] | `spotcal-handeye` | hand-eye and robot-world-hand-eye calibration (AX=YB) |
@@ -30,6 +31,7 @@ pub use spotcal_handeye as handeye;
 pub use spotcal_kinematics as kinematics;
 pub use spotcal_laser as laser;
 pub use spotcal_planar as planar;
+pub use spotcal_render as render;
 pub use spotcal_spots as spots;
 
 /// The names most programs need.

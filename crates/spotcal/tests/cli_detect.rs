@@ -14,7 +14,7 @@ use serde_json::Value;
 mod common;
 use common::{assert_bad_input, json, spotcal};
 use spotcal::geometry::nalgebra::Point2;
-use spotcal::spots::render::{Disc, SpotScene, render};
+use spotcal::render::{Disc, SpotScene, render};
 
 const DISCS: [(f64, f64, f64); 3] = [(40.3, 30.7, 5.0), (100.6, 60.2, 4.0), (70.1, 90.9, 6.0)];
 
@@ -38,7 +38,7 @@ fn pixels() -> Vec<f64> {
 
 fn write8(name: &str) -> PathBuf {
     let p = dir().join(name);
-    spotcal::spots::render::to_gray8(&pixels(), 140, 120)
+    spotcal::render::to_gray8(&pixels(), 140, 120)
         .unwrap()
         .save(&p)
         .unwrap();
@@ -48,7 +48,7 @@ fn write8(name: &str) -> PathBuf {
 fn write16(name: &str) -> PathBuf {
     let p = dir().join(name);
     let img: ImageBuffer<Luma<u16>, Vec<u16>> =
-        spotcal::spots::render::to_gray16(&pixels(), 140, 120, 257.0).unwrap();
+        spotcal::render::to_gray16(&pixels(), 140, 120, 257.0).unwrap();
     img.save(&p).unwrap();
     p
 }

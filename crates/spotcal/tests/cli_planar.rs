@@ -13,7 +13,7 @@ mod common;
 use common::{assert_bad_input, json, spotcal};
 use spotcal::geometry::nalgebra::Matrix3;
 use spotcal::planar::PlanarPose;
-use spotcal::spots::render::{PlaneDisc, SpotScene, render, to_gray8};
+use spotcal::render::{PlaneDisc, SpotScene, render, to_gray8};
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

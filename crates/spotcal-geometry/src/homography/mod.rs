@@ -9,16 +9,18 @@
 //! | [`harker`] | Harker & O'Leary (BMVC 2005); Neumayr et al. 2011, eqs. 1-16 | `HomographyHO::homographyHO` (calib3d `ippe.cpp`) |
 //! | [`dlt`] | normalised DLT (Hartley & Zisserman, MVG alg. 4.2) | `cv::findHomography(.., 0)` before its LM step |
 //! | [`refine_ml`], [`estimate`] | ML: image reprojection error, Levenberg-Marquardt (MVG sec. 4.2.6) | `cv::findHomography` refinement (which minimises the error in `dst`) |
-//! | [`msac`] | MSAC (Torr & Zisserman 2000) over 4-point samples | `cv::findHomography(.., RANSAC)` |
+//! | `msac` (feature `msac`, on by default) | MSAC (Torr & Zisserman 2000) over 4-point samples | `cv::findHomography(.., RANSAC)` |
 
 mod dlt;
 mod harker;
 mod ml;
+#[cfg(feature = "msac")]
 mod robust;
 
 pub use dlt::dlt;
 pub use harker::harker;
 pub use ml::{HomographyCovariance, MlConfig, MlEstimate, estimate, refine_ml};
+#[cfg(feature = "msac")]
 pub use robust::{MsacConfig, RobustEstimate, msac};
 
 use nalgebra::{Matrix3, Point2, Vector3};

@@ -1,0 +1,136 @@
+//! The image-formation pipeline: coverage of every spot, blurred and accumulated, plus
+//! the background ([`render_ideal`]); read noise, quantisation and saturation on top
+//! ([`render`]).
+
+use rand::{Rng, RngExt};
+use rand_distr::Normal;
+
+use crate::blur::{accumulate, gaussian_kernel};
+use crate::coverage::disc_coverage;
+use crate::error::{RenderError, invalid};
+use crate::lens::{distorted_bounds, lens_disc_coverage};
+use crate::pixel_box::PixelBox;
+use crate::plane::plane_disc_coverage;
+use crate::scene::{SpotScene, validate};
+
+/// The noise-free, unquantised expected image of `scene`: row-major, `width * height`
+/// values in DN (see the [crate documentation](crate) for the model).
+///
+/// # Errors
+///
+/// [`RenderError::InvalidParameter`] for an invalid scene parameter or spot,
+/// [`RenderError::InvalidHomography`] if there are plane discs but no homography, or the
+/// homography is non-finite or singular, and [`RenderError::BeyondHorizon`] if the image
+/// of a plane disc is not bounded.
+pub fn render_ideal(scene: &SpotScene) -> Result<Vec<f64>, RenderError> {
+    let plane_map = validate(scene)?;
+    let width = scene.width as usize;
+    let height = scene.height as usize;
+    let mut image = vec![0.0; width * height];
+
+    let kernel = if scene.blur_sigma > 0.0 {
+        Some(gaussian_kernel(scene.blur_sigma, width.max(height) - 1))
+    } else {
+        None
+    };
+    let kernel = kernel.as_deref();
+
+    let mut local = Vec::new();
+    for disc in &scene.discs {
+        if disc.radius == 0.0 || disc.amplitude == 0.0 {
+            continue;
+        }
+        let Some(bbox) = PixelBox::covering(
+            disc.centre.x - disc.radius,
+            disc.centre.x + disc.radius,
+            disc.centre.y - disc.radius,
+            disc.centre.y + disc.radius,
+            scene.width,
+            scene.height,
+        ) else {
+            continue;
+        };
+        disc_coverage(disc, &bbox, &mut local);
+        accumulate(
+            &local,
+            &bbox,
+            disc.amplitude,
+            kernel,
+            &mut image,
+            width,
+            height,
+        );
+    }
+
+    if let Some(map) = &plane_map {
+        for (index, disc) in scene.plane_discs.iter().enumerate() {
+            if disc.radius == 0.0 || disc.amplitude == 0.0 {
+                continue;
+            }
+            let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = map.disc_image_bounds(disc, index)?;
+            if let Some(cam) = &scene.lens {
+                // The distorted outline: 64 points of the ideal one, distorted; 2 px of
+                // margin for the curvature between them.
+                (x_lo, x_hi, y_lo, y_hi) = distorted_bounds(map, disc, cam);
+                (x_lo, x_hi, y_lo, y_hi) = (x_lo - 1.0, x_hi + 1.0, y_lo - 1.0, y_hi + 1.0);
+            }
+            let Some(bbox) = PixelBox::covering(
+                x_lo - 1.0,
+                x_hi + 1.0,
+                y_lo - 1.0,
+                y_hi + 1.0,
+                scene.width,
+                scene.height,
+            ) else {
+                continue;
+            };
+            match &scene.lens {
+                None => plane_disc_coverage(map, disc, &bbox, scene.supersample, true, &mut local),
+                Some(cam) => {
+                    lens_disc_coverage(map, disc, cam, &bbox, scene.supersample, &mut local)
+                }
+            }
+            accumulate(
+                &local,
+                &bbox,
+                disc.amplitude,
+                kernel,
+                &mut image,
+                width,
+                height,
+            );
+        }
+    }
+
+    if scene.background != 0.0 {
+        for value in &mut image {
+            *value += scene.background;
+        }
+    }
+    Ok(image)
+}
+
+/// A noisy, quantised frame of `scene`: [`render_ideal`] plus Gaussian read noise drawn
+/// from `rng` (one draw per pixel, row-major; none if `noise_sigma` is 0), rounded to the
+/// nearest integer and clamped to `[0, floor(max_value)]`. The values are integers
+/// stored as `f64`.
+///
+/// # Errors
+///
+/// As [`render_ideal`].
+pub fn render<R: Rng + ?Sized>(scene: &SpotScene, rng: &mut R) -> Result<Vec<f64>, RenderError> {
+    let mut image = render_ideal(scene)?;
+    let ceiling = scene.max_value.floor();
+    if scene.noise_sigma > 0.0 {
+        let normal = Normal::new(0.0, scene.noise_sigma).map_err(|e| invalid("noise_sigma", e))?;
+        for value in &mut image {
+            let noise: f64 = rng.sample(normal);
+            *value = (*value + noise).round().clamp(0.0, ceiling);
+        }
+    } else {
+        for value in &mut image {
+            *value = value.round().clamp(0.0, ceiling);
+        }
+    }
+    Ok(image)
+}
