@@ -1,0 +1,245 @@
+//! The detector's options: threshold rule, polarity, filters, centre estimator, laser
+//! mode, with their defaults and range checks.
+
+use crate::{Result, SpotsError};
+
+/// How the detection threshold is chosen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum Threshold {
+    /// `k_sigma` noise standard deviations above the local (tile) background.
+    Auto {
+        /// Multiple of the noise. Default 5.
+        k_sigma: f64,
+    },
+    /// Otsu's threshold on the sub-sampled histogram (one global value).
+    Otsu,
+    /// A fixed value in DN (after polarity inversion for dark spots).
+    Value(f64),
+}
+
+/// Which spots are sought.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum Polarity {
+    /// Bright spots on a dark ground (LEDs, lasers).
+    Bright,
+    /// Dark discs on a bright ground (printed circle grids).
+    Dark,
+}
+
+/// Centre estimator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum CentreChoice {
+    /// Disc fit for spots with amplitude >= 20 noise sigmas and radius >= 1.5 px that
+    /// neither touch the border nor saturate; centroid otherwise.
+    Auto,
+    /// Always the centroid.
+    Centroid,
+    /// Always try the disc fit (centroid if it fails).
+    DiscFit,
+}
+
+/// Laser mode: speckle-tolerant, one dominant spot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct LaserConfig {
+    /// Gaussian smoothing before the centre estimate, px. Default 2.
+    pub smoothing_sigma: f64,
+    /// The spot is the connected region of the smoothed image above
+    /// `background + fraction * (peak - background)` around the peak. Default 0.1.
+    pub fraction: f64,
+}
+
+impl Default for LaserConfig {
+    fn default() -> Self {
+        Self {
+            smoothing_sigma: 2.0,
+            fraction: 0.1,
+        }
+    }
+}
+
+impl LaserConfig {
+    /// Set the smoothing sigma, px.
+    pub fn smoothing_sigma(mut self, s: f64) -> Self {
+        self.smoothing_sigma = s;
+        self
+    }
+    /// Set the fraction of the peak that bounds the spot.
+    pub fn fraction(mut self, f: f64) -> Self {
+        self.fraction = f;
+        self
+    }
+}
+
+/// Detector options. Build by value: `DetectorConfig::default().min_area(5)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct DetectorConfig {
+    /// Threshold rule. Default `Auto { k_sigma: 5.0 }`.
+    pub threshold: Threshold,
+    /// Default `Bright`.
+    pub polarity: Polarity,
+    /// Smallest accepted area above threshold, px. Default 3.
+    pub min_area: usize,
+    /// Largest accepted area, px. Default unlimited.
+    pub max_area: usize,
+    /// Smallest accepted ellipse axis ratio b/a (circularity), 0 = off. Default 0.
+    pub min_axis_ratio: f64,
+    /// Smallest accepted amplitude above the background, DN, 0 = off. Default 0.
+    pub min_contrast: f64,
+    /// Drop spots that touch the border (they are flagged either way). Default false.
+    pub reject_border: bool,
+    /// Background tile side, px. Default 64.
+    pub tile: usize,
+    /// Pixels added around each spot's bounding box for its measurement. Default 4.
+    pub margin: usize,
+    /// Centre estimator. Default `Auto`.
+    pub centre: CentreChoice,
+    /// Compute contours and ellipses. Default true.
+    pub contours: bool,
+    /// Laser mode (one dominant spot). Default off.
+    pub laser: Option<LaserConfig>,
+    /// Split components holding several peaks (max-tree deblending; parts need
+    /// `min_area` pixels, 5 noise sigmas of rise and 1 % of the flux). Default true.
+    pub deblend: bool,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        Self {
+            threshold: Threshold::Auto { k_sigma: 5.0 },
+            polarity: Polarity::Bright,
+            min_area: 3,
+            max_area: usize::MAX,
+            min_axis_ratio: 0.0,
+            min_contrast: 0.0,
+            reject_border: false,
+            tile: 64,
+            margin: 4,
+            centre: CentreChoice::Auto,
+            contours: true,
+            laser: None,
+            deblend: true,
+        }
+    }
+}
+
+impl DetectorConfig {
+    /// Set the threshold rule.
+    pub fn threshold(mut self, t: Threshold) -> Self {
+        self.threshold = t;
+        self
+    }
+    /// Set the polarity.
+    pub fn polarity(mut self, p: Polarity) -> Self {
+        self.polarity = p;
+        self
+    }
+    /// Set the minimum area, px.
+    pub fn min_area(mut self, a: usize) -> Self {
+        self.min_area = a;
+        self
+    }
+    /// Set the maximum area, px.
+    pub fn max_area(mut self, a: usize) -> Self {
+        self.max_area = a;
+        self
+    }
+    /// Set the minimum ellipse axis ratio.
+    pub fn min_axis_ratio(mut self, r: f64) -> Self {
+        self.min_axis_ratio = r;
+        self
+    }
+    /// Set the minimum contrast, DN.
+    pub fn min_contrast(mut self, c: f64) -> Self {
+        self.min_contrast = c;
+        self
+    }
+    /// Drop spots touching the border.
+    pub fn reject_border(mut self, r: bool) -> Self {
+        self.reject_border = r;
+        self
+    }
+    /// Set the background tile side, px.
+    pub fn tile(mut self, t: usize) -> Self {
+        self.tile = t;
+        self
+    }
+    /// Set the measurement margin, px.
+    pub fn margin(mut self, m: usize) -> Self {
+        self.margin = m;
+        self
+    }
+    /// Set the centre estimator.
+    pub fn centre(mut self, c: CentreChoice) -> Self {
+        self.centre = c;
+        self
+    }
+    /// Compute contours and ellipses or not.
+    pub fn contours(mut self, on: bool) -> Self {
+        self.contours = on;
+        self
+    }
+    /// Switch deblending on or off.
+    pub fn deblend(mut self, on: bool) -> Self {
+        self.deblend = on;
+        self
+    }
+    /// Switch to laser mode.
+    pub fn laser(mut self, l: LaserConfig) -> Self {
+        self.laser = Some(l);
+        self
+    }
+
+    pub(super) fn validate(&self) -> Result<()> {
+        let bad = |name, reason: String| Err(SpotsError::InvalidParameter { name, reason });
+        match self.threshold {
+            Threshold::Auto { k_sigma } if !(k_sigma.is_finite() && k_sigma > 0.0) => {
+                return bad(
+                    "threshold",
+                    format!("k_sigma must be positive, got {k_sigma}"),
+                );
+            }
+            Threshold::Value(v) if !v.is_finite() => {
+                return bad("threshold", format!("must be finite, got {v}"));
+            }
+            _ => {}
+        }
+        if self.min_area > self.max_area {
+            return bad(
+                "min_area",
+                format!("{} exceeds max_area {}", self.min_area, self.max_area),
+            );
+        }
+        if !(0.0..=1.0).contains(&self.min_axis_ratio) {
+            return bad(
+                "min_axis_ratio",
+                format!("must be in [0, 1], got {}", self.min_axis_ratio),
+            );
+        }
+        if !(self.min_contrast.is_finite() && self.min_contrast >= 0.0) {
+            return bad(
+                "min_contrast",
+                format!("must be >= 0, got {}", self.min_contrast),
+            );
+        }
+        if self.tile < 8 {
+            return bad("tile", format!("must be at least 8 px, got {}", self.tile));
+        }
+        if let Some(l) = self.laser {
+            if !(l.smoothing_sigma.is_finite() && (0.0..=50.0).contains(&l.smoothing_sigma)) {
+                return bad(
+                    "smoothing_sigma",
+                    format!("must be in [0, 50], got {}", l.smoothing_sigma),
+                );
+            }
+            if !(l.fraction > 0.0 && l.fraction < 1.0) {
+                return bad("fraction", format!("must be in (0, 1), got {}", l.fraction));
+            }
+        }
+        Ok(())
+    }
+}

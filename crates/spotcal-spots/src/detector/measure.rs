@@ -1,0 +1,394 @@
+//! Measurement of one component: its window with the other components masked out, the
+//! local background, the centroid and its noise, the optional disc fit, the half-level
+//! outline and ellipse.
+
+use nalgebra::Point2;
+
+use super::config::{CentreChoice, DetectorConfig};
+use crate::background::{Background, median};
+use crate::components::Component;
+use crate::contour::iso_contours;
+use crate::disc_fit::{DiscFit, DiscStart, Samples, fit_disc};
+use crate::ellipse::{Ellipse, fit_ellipse};
+use crate::frame::{FrameView, Pixel};
+use crate::spot::{CentreMethod, Spot};
+
+/// Pixels the grown region adds around the component (Chebyshev distance), so that the
+/// blurred tail below the threshold counts too.
+const GROW: usize = 2;
+
+/// The pixels around one component that its measurement reads.
+struct Window {
+    /// Inclusive pixel bounds.
+    x0: usize,
+    y0: usize,
+    x1: usize,
+    y1: usize,
+    /// Width and height.
+    ww: usize,
+    wh: usize,
+    /// Values, row-major.
+    values: Vec<f64>,
+    /// Pixels of other components, excluded from every sum.
+    excluded: Vec<bool>,
+}
+
+impl Window {
+    /// The component's bounding box grown by `margin`, clipped to the frame, with the
+    /// pixels of every other component marked as excluded.
+    fn around<T: Pixel>(
+        view: &FrameView<'_, T>,
+        comps: &[Component],
+        idx: usize,
+        margin: usize,
+    ) -> Self {
+        let c = &comps[idx];
+        let (w, h) = (view.width(), view.height());
+        let (x0, y0) = (c.x0.saturating_sub(margin), c.y0.saturating_sub(margin));
+        let (x1, y1) = ((c.x1 + margin).min(w - 1), (c.y1 + margin).min(h - 1));
+        let (ww, wh) = (x1 - x0 + 1, y1 - y0 + 1);
+        let mut excluded = vec![false; ww * wh];
+        for (j, o) in comps.iter().enumerate() {
+            if j == idx || o.x1 < x0 || o.x0 > x1 || o.y1 < y0 || o.y0 > y1 {
+                continue;
+            }
+            for r in &o.runs {
+                if r.y < y0 || r.y > y1 {
+                    continue;
+                }
+                for x in r.x0.max(x0)..r.x1.min(x1 + 1) {
+                    excluded[(r.y - y0) * ww + (x - x0)] = true;
+                }
+            }
+        }
+        let mut values = Vec::with_capacity(ww * wh);
+        for y in y0..=y1 {
+            let row = view.row(y);
+            values.extend(row[x0..=x1].iter().map(|&v| Into::<f64>::into(v)));
+        }
+        Self {
+            x0,
+            y0,
+            x1,
+            y1,
+            ww,
+            wh,
+            values,
+            excluded,
+        }
+    }
+
+    /// Pixel coordinates of window index `i`.
+    fn xy(&self, i: usize) -> (usize, usize) {
+        (self.x0 + i % self.ww, self.y0 + i / self.ww)
+    }
+}
+
+/// Local background: the median of the window's outer ring (without other components
+/// and the component itself), or the tile background when fewer than 4 ring pixels
+/// remain.
+fn local_background(win: &Window, c: &Component, bg: &Background) -> f64 {
+    let (ww, wh) = (win.ww, win.wh);
+    let mut ring = Vec::with_capacity(2 * (ww + wh));
+    for yy in 0..wh {
+        for xx in 0..ww {
+            let on_ring = yy == 0 || xx == 0 || yy + 1 == wh || xx + 1 == ww;
+            if on_ring && !win.excluded[yy * ww + xx] && !c.contains(win.x0 + xx, win.y0 + yy) {
+                ring.push(win.values[yy * ww + xx]);
+            }
+        }
+    }
+    if ring.len() >= 4 {
+        median(&mut ring)
+    } else {
+        bg.at((c.x0 + c.x1) as f64 / 2.0, (c.y0 + c.y1) as f64 / 2.0)
+    }
+}
+
+/// Largest value of the component and whether any pixel is at the ceiling.
+fn peak_and_saturation<T: Pixel>(view: &FrameView<'_, T>, c: &Component) -> (f64, bool) {
+    let mut peak = f64::NEG_INFINITY;
+    let mut saturated = false;
+    for r in &c.runs {
+        for x in r.x0..r.x1 {
+            let v = view.get(x, r.y);
+            peak = peak.max(v);
+            saturated |= v >= T::MAX;
+        }
+    }
+    (peak, saturated)
+}
+
+/// The component dilated by [`GROW`] px (Chebyshev) within the window.
+fn grown_region(win: &Window, c: &Component) -> Vec<bool> {
+    let mut grown = vec![false; win.ww * win.wh];
+    for r in &c.runs {
+        let (gy0, gy1) = (
+            r.y.saturating_sub(GROW).max(win.y0),
+            (r.y + GROW).min(win.y1),
+        );
+        let (gx0, gx1) = (
+            r.x0.saturating_sub(GROW).max(win.x0),
+            (r.x1 - 1 + GROW).min(win.x1),
+        );
+        for gy in gy0..=gy1 {
+            for gx in gx0..=gx1 {
+                grown[(gy - win.y0) * win.ww + (gx - win.x0)] = true;
+            }
+        }
+    }
+    grown
+}
+
+/// Centroid and flux over the grown region, background-subtracted and unclipped (so
+/// that noise averages out instead of biasing the centre towards the window). A faint
+/// spot on texture whose centroid leaves its box falls back to clipped weights on its
+/// own pixels; `None` when even those carry no flux.
+fn centroid<T: Pixel>(
+    view: &FrameView<'_, T>,
+    win: &Window,
+    c: &Component,
+    grown: &[bool],
+    local_bg: f64,
+) -> Option<(f64, Point2<f64>)> {
+    let (mut sw, mut sx, mut sy) = (0.0, 0.0, 0.0);
+    for (i, &g) in grown.iter().enumerate() {
+        if win.excluded[i] || !g {
+            continue;
+        }
+        let d = win.values[i] - local_bg;
+        let (x, y) = win.xy(i);
+        sw += d;
+        sx += d * x as f64;
+        sy += d * y as f64;
+    }
+    let inside = |p: &Point2<f64>| {
+        p.x >= c.x0 as f64 && p.x <= c.x1 as f64 && p.y >= c.y0 as f64 && p.y <= c.y1 as f64
+    };
+    let centroid = Point2::new(sx / sw, sy / sw);
+    if sw > 0.0 && inside(&centroid) {
+        return Some((sw, centroid));
+    }
+    (sw, sx, sy) = (0.0, 0.0, 0.0);
+    for r in &c.runs {
+        for x in r.x0..r.x1 {
+            let d = (view.get(x, r.y) - local_bg).max(0.0);
+            sw += d;
+            sx += d * x as f64;
+            sy += d * r.y as f64;
+        }
+    }
+    (sw > 0.0).then(|| (sw, Point2::new(sx / sw, sy / sw)))
+}
+
+/// Second-order statistics about the centroid over the grown region.
+struct Moments {
+    /// `sum (x - cx)^2` and `sum (y - cy)^2` over the pixels: the centroid's noise is
+    /// `sigma sqrt(v) / flux` per axis (first order).
+    vx: f64,
+    vy: f64,
+    /// Whether the intensity moments' axis ratio is below 0.98: fit the elliptical model
+    /// (an LED seen at >= ~11 degrees).
+    elliptical: bool,
+}
+
+fn moments(win: &Window, grown: &[bool], centroid: &Point2<f64>, local_bg: f64) -> Moments {
+    let (mut vx, mut vy) = (0.0, 0.0);
+    let (mut mxx, mut mxy, mut myy) = (0.0, 0.0, 0.0);
+    for (i, &g) in grown.iter().enumerate() {
+        if g && !win.excluded[i] {
+            let (x, y) = win.xy(i);
+            let (dx, dy) = (x as f64 - centroid.x, y as f64 - centroid.y);
+            vx += dx * dx;
+            vy += dy * dy;
+            let d = win.values[i] - local_bg;
+            mxx += d * dx * dx;
+            mxy += d * dx * dy;
+            myy += d * dy * dy;
+        }
+    }
+    let (tr, det) = (mxx + myy, mxx * myy - mxy * mxy);
+    let disc = (0.25 * tr * tr - det).max(0.0).sqrt();
+    let (l1, l2) = (0.5 * tr + disc, 0.5 * tr - disc);
+    Moments {
+        vx,
+        vy,
+        elliptical: !(l1 > 0.0 && l2 > 0.0 && (l2 / l1).sqrt() >= 0.98),
+    }
+}
+
+/// What the disc fit starts from and is judged against.
+struct FitStart {
+    centroid: Point2<f64>,
+    radius: f64,
+    amplitude: f64,
+    background: f64,
+    noise: f64,
+    elliptical: bool,
+}
+
+/// The blurred-disc fit on the edge band (+-2 px about the starting radius: it holds the
+/// blurred edge, 2.4 sigma for the usual 0.8-1 px edge width, and the plateau and
+/// background pixels that fix the amplitude and background), kept only if plausible.
+fn fit_centre<T: Pixel>(win: &Window, start: &FitStart) -> Option<DiscFit> {
+    let band = 2.0;
+    let mut s = Samples {
+        x: Vec::new(),
+        y: Vec::new(),
+        v: Vec::new(),
+    };
+    for i in 0..win.ww * win.wh {
+        let (x, y) = win.xy(i);
+        let (px, py) = (x as f64, y as f64);
+        let rho = ((px - start.centroid.x).powi(2) + (py - start.centroid.y).powi(2)).sqrt();
+        if win.excluded[i] || win.values[i] >= T::MAX || (rho - start.radius).abs() > band {
+            continue;
+        }
+        s.x.push(px);
+        s.y.push(py);
+        s.v.push(win.values[i]);
+    }
+    let (r0, a0) = (start.radius, start.amplitude);
+    let plausible = |f: &DiscFit| {
+        f.radius > 0.3 * r0
+            && f.radius < 3.0 * r0 + 2.0
+            && f.edge_width < 2.0 * f.radius.max(1.0)
+            && f.amplitude < 20.0 * a0.max(start.noise)
+    };
+    fit_disc(
+        &s,
+        DiscStart {
+            centre: start.centroid,
+            radius: r0,
+            amplitude: a0,
+            background: start.background,
+            edge_width: 1.0,
+        },
+        start.noise,
+        start.elliptical,
+    )
+    .filter(plausible)
+}
+
+/// The spot's outline: the longest closed iso-contour of the background-subtracted
+/// window at `level` (else the longest open one), with the ellipse fitted to it.
+pub(crate) fn half_level_outline(
+    values: &[f64],
+    width: usize,
+    height: usize,
+    level: f64,
+    origin: Point2<f64>,
+) -> (Vec<Point2<f64>>, Option<Ellipse>) {
+    let best = iso_contours(values, width, height, level, origin)
+        .into_iter()
+        .max_by_key(|k| (k.closed, k.points.len()))
+        .map(|k| k.points)
+        .unwrap_or_default();
+    let ellipse = fit_ellipse(&best).ok();
+    (best, ellipse)
+}
+
+/// Measure component `idx`: centroid, optional disc fit, contour, ellipse.
+pub(super) fn measure<T: Pixel>(
+    view: &FrameView<'_, T>,
+    bg: &Background,
+    comps: &[Component],
+    idx: usize,
+    cfg: &DetectorConfig,
+) -> Option<Spot> {
+    let c = &comps[idx];
+    let (w, h) = (view.width(), view.height());
+    let win = Window::around(view, comps, idx, cfg.margin);
+    let local_bg = local_background(&win, c, bg);
+    let (peak, saturated) = peak_and_saturation(view, c);
+    let grown = grown_region(&win, c);
+    let (sw, centroid) = centroid(view, &win, c, &grown, local_bg)?;
+    let m = moments(&win, &grown, &centroid, local_bg);
+    let centroid_std = [bg.noise * m.vx.sqrt() / sw, bg.noise * m.vy.sqrt() / sw];
+    let touches_border = c.x0 == 0 || c.y0 == 0 || c.x1 == w - 1 || c.y1 == h - 1;
+    let a0 = peak - local_bg;
+    let r0 = (sw / (std::f64::consts::PI * a0.max(1e-9))).sqrt().max(0.5);
+    let try_fit = match cfg.centre {
+        CentreChoice::Centroid => false,
+        CentreChoice::DiscFit => true,
+        // Saturated spots have no measurable amplitude (and real ones bloom): centroid.
+        CentreChoice::Auto => a0 >= 20.0 * bg.noise && r0 >= 1.5 && !touches_border && !saturated,
+    };
+    let fit = if try_fit {
+        fit_centre::<T>(
+            &win,
+            &FitStart {
+                centroid,
+                radius: r0,
+                amplitude: a0,
+                background: local_bg,
+                noise: bg.noise,
+                elliptical: m.elliptical,
+            },
+        )
+    } else {
+        None
+    };
+    let (centre, centre_std, method, amplitude, fitted_radius, edge_width) = match &fit {
+        Some(f) => (
+            f.centre,
+            Some([f.centre_cov[(0, 0)].sqrt(), f.centre_cov[(1, 1)].sqrt()]),
+            CentreMethod::DiscFit,
+            f.amplitude,
+            Some(f.radius),
+            Some(f.edge_width),
+        ),
+        None => (
+            centroid,
+            Some(centroid_std),
+            CentreMethod::Centroid,
+            a0,
+            None,
+            None,
+        ),
+    };
+    let background = fit.as_ref().map_or(local_bg, |f| f.background);
+    let (contour, ellipse) = if cfg.contours {
+        let level = 0.5 * amplitude;
+        let sub: Vec<f64> = win
+            .values
+            .iter()
+            .zip(&win.excluded)
+            .map(|(v, &e)| if e { 0.0 } else { v - background })
+            .collect();
+        half_level_outline(
+            &sub,
+            win.ww,
+            win.wh,
+            level,
+            Point2::new(win.x0 as f64, win.y0 as f64),
+        )
+    } else {
+        (Vec::new(), None)
+    };
+    let radius = fitted_radius
+        .or_else(|| {
+            ellipse
+                .as_ref()
+                .map(|e| (e.semi_major * e.semi_minor).sqrt())
+        })
+        .unwrap_or_else(|| (c.area as f64 / std::f64::consts::PI).sqrt());
+    Some(Spot {
+        centre,
+        centre_std,
+        method,
+        centroid,
+        area: c.area,
+        bbox: [c.x0, c.y0, c.x1, c.y1],
+        peak,
+        background,
+        amplitude,
+        flux: sw,
+        radius,
+        edge_width,
+        saturated,
+        touches_border,
+        contour,
+        ellipse,
+    })
+}
