@@ -407,19 +407,13 @@ fn plot(
         * 0.5;
     let hi = before.iter().map(pos).fold(0.0, f64::max).max(lo * 10.0) * 2.0;
     let n = before.len() as f64;
-    let mut chart = ChartBuilder::on(&left)
-        .caption("PDTPM held-out DK position error (mm)", ("sans-serif", 16))
-        .margin(10)
-        .x_label_area_size(35)
-        .y_label_area_size(60)
-        .build_cartesian_2d(-0.5..n - 0.5, (lo..hi).log_scale())
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc("held-out pose")
-        .y_desc("mm")
-        .draw()
-        .map_err(|e| e.to_string())?;
+    let mut chart = crate::plot::index_log_chart(
+        &left,
+        "PDTPM held-out DK position error (mm)",
+        n,
+        (lo, hi),
+        ("held-out pose", "mm"),
+    )?;
     for (label, data, colour) in [
         ("nominal geometry", before, BLACK),
         ("calibrated", after, RED),
@@ -434,12 +428,7 @@ fn plot(
             .label(label)
             .legend(move |(x, y)| Circle::new((x, y), 4, colour.filled()));
     }
-    chart
-        .configure_series_labels()
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.8))
-        .draw()
-        .map_err(|e| e.to_string())?;
+    crate::plot::draw_legend(&mut chart)?;
     let res: Vec<(f64, f64)> = lc.residuals.iter().flatten().map(|r| (r.x, r.y)).collect();
     let lim = res
         .iter()

@@ -339,12 +339,7 @@ pub fn write(rows: &[Row], sweep: Sweep, dir: &Path, name: &str) -> Result<(), S
                 .draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))
                 .map_err(|e| e.to_string())?;
         }
-        chart
-            .configure_series_labels()
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.8))
-            .draw()
-            .map_err(|e| e.to_string())?;
+        crate::plot::draw_legend(&mut chart)?;
     }
     root.present().map_err(|e| e.to_string())?;
     Ok(())

@@ -16,3 +16,4 @@ pub mod led_scene;
 pub mod pdtpm_sim;
 pub mod planar_study;
 pub mod plane_scene;
+pub mod plot;

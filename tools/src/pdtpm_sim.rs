@@ -8,7 +8,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use plotters::prelude::*;
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use spotcal::kinematics::calibration::{
@@ -17,36 +17,16 @@ use spotcal::kinematics::calibration::{
 use spotcal::kinematics::{Geometry, PlanarPose, direct_nearest, inverse, nominal};
 
 /// The true geometry: the nominal with every fixed edge and rail line moved by up to
-/// `line_mm` (default 1 mm) and turned by up to `angle_deg` (0.3 deg), every scale off by
-/// up to `scale_frac` (0.5 %) and every offset by up to `offset_mm` (0.5 mm), uniformly.
+/// 1 mm and turned by up to 0.3 deg, every scale off by up to 0.5 % and every offset by
+/// up to 0.5 mm, uniformly (`spotcal_testkit::pdtpm::perturbed_truth`).
 pub fn true_geometry(rng: &mut ChaCha8Rng) -> Result<Geometry, String> {
-    let mut p = nominal().params();
-    for leg in 0..3 {
-        let k = leg * 8;
-        for c in [0, 1, 3, 4] {
-            p[k + c] += rng.random_range(-1.0..1.0);
-        }
-        p[k + 2] += rng.random_range(-0.3f64..0.3).to_radians();
-        p[k + 5] += rng.random_range(-0.3f64..0.3).to_radians();
-        p[k + 6] *= 1.0 + rng.random_range(-0.005..0.005);
-        p[k + 7] += rng.random_range(-0.5..0.5);
-    }
-    Geometry::from_params(&p).map_err(|e| e.to_string())
+    Ok(spotcal_testkit::pdtpm::perturbed_truth(rng))
 }
 
 /// Commanded poses in the central workspace: a in [-60, 60] mm, b in [640, 760] mm,
-/// phi in [-0.35, 0.35] rad.
+/// phi in [-0.35, 0.35] rad (`spotcal_testkit::pdtpm::central_poses`).
 pub fn commanded_poses(rng: &mut ChaCha8Rng, n: usize) -> Result<Vec<PlanarPose>, String> {
-    (0..n)
-        .map(|_| {
-            PlanarPose::new(
-                rng.random_range(-60.0..60.0),
-                rng.random_range(640.0..760.0),
-                rng.random_range(-0.35..0.35),
-            )
-            .map_err(|e| e.to_string())
-        })
-        .collect()
+    Ok(spotcal_testkit::pdtpm::central_poses(rng, n))
 }
 
 /// What the robot and the camera report at commanded poses: the true IK readings
@@ -291,22 +271,13 @@ pub fn write(rows: &[StudyRow], dir: &Path) -> Result<(), String> {
         .max(ymin * 10.0)
         * 2.0;
     let n = rows.iter().map(|r| r.trial).max().unwrap_or(0) as f64 + 1.0;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "PDTPM: held-out max DK position error (mm)",
-            ("sans-serif", 16),
-        )
-        .margin(10)
-        .x_label_area_size(35)
-        .y_label_area_size(60)
-        .build_cartesian_2d(-0.5..n - 0.5, (ymin..ymax).log_scale())
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .x_desc("trial")
-        .y_desc("mm")
-        .draw()
-        .map_err(|e| e.to_string())?;
+    let mut chart = crate::plot::index_log_chart(
+        &root,
+        "PDTPM: held-out max DK position error (mm)",
+        n,
+        (ymin, ymax),
+        ("trial", "mm"),
+    )?;
     let series: [(&str, &str, &str, RGBColor); 3] = [
         ("ik", "random", "nominal", BLACK),
         ("ik", "random", "calibrated, IK residuals", RED),
@@ -329,12 +300,7 @@ pub fn write(rows: &[StudyRow], dir: &Path) -> Result<(), String> {
             .label(label)
             .legend(move |(x, y)| Circle::new((x, y), 4, colour.filled()));
     }
-    chart
-        .configure_series_labels()
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.8))
-        .draw()
-        .map_err(|e| e.to_string())?;
+    crate::plot::draw_legend(&mut chart)?;
     root.present().map_err(|e| e.to_string())?;
     Ok(())
 }

@@ -15,7 +15,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use spotcal::planar::stats::{PoseStats, pose_stats};
 use spotcal::planar::{
-    CalibrationConfig, CalibrationMethod, Led, LedLayout, PlanarPose, calibrate, measure,
+    CalibrationConfig, CalibrationMethod, LedLayout, PlanarPose, calibrate, measure,
 };
 use spotcal::spots::{Detector, DetectorConfig, FrameView};
 
@@ -35,31 +35,10 @@ pub struct StudyRow {
     pub errors: Vec<[f64; 3]>,
 }
 
-/// The layout of the study (7 LEDs, 3 mm radius, asymmetric).
+/// The layout of the study (7 LEDs, 3 mm radius, asymmetric; the planar tests' scene).
 pub fn study_layout() -> Result<LedLayout, String> {
-    let p = [
-        (0.0, 0.0),
-        (60.0, 0.0),
-        (0.0, 45.0),
-        (35.0, 70.0),
-        (75.0, 40.0),
-        (20.0, 22.0),
-        (-25.0, 55.0),
-    ];
-    LedLayout::new(
-        3.0,
-        p.iter()
-            .enumerate()
-            .map(|(i, &(x, y))| Led {
-                id: format!("V{}", i + 1),
-                position: Point2::new(x, y),
-            })
-            .collect(),
-    )
-    .map_err(|e| e.to_string())
+    Ok(spotcal_testkit::planar::layout(3.0))
 }
-
-use spotcal::geometry::nalgebra::Point2;
 
 fn shoot(
     cam: &LedCamera,

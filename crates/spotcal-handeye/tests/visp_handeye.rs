@@ -11,38 +11,9 @@
 // Tests may panic on a broken invariant: that is a failure report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
-
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use spotcal_handeye::{HandEyeConfig, HandEyePose, ResidualFrame, calibrate, pose_residuals, rms};
-
-fn data_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/realdata/visp-handeye-2018")
-}
-
-/// A ViSP `vpPoseVector` YAML file: `data:` then six `  - [value]` lines, tx ty tz in
-/// metres and the rotation vector in rad. Returned with the translation in mm.
-fn read_pose(path: &Path) -> Isometry3<f64> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut values = Vec::new();
-    let mut in_data = false;
-    for line in text.lines() {
-        let l = line.trim();
-        if l.starts_with("data:") {
-            in_data = true;
-            continue;
-        }
-        if in_data && let Some(rest) = l.strip_prefix("- [") {
-            let v = rest.trim_end_matches(']').trim();
-            values.push(v.parse::<f64>().unwrap());
-        }
-    }
-    assert_eq!(values.len(), 6, "{}", path.display());
-    Isometry3::from_parts(
-        Translation3::new(values[0] * 1e3, values[1] * 1e3, values[2] * 1e3),
-        UnitQuaternion::from_scaled_axis(Vector3::new(values[3], values[4], values[5])),
-    )
-}
+use spotcal_testkit::visp;
 
 fn rotation_vector(t: &Isometry3<f64>) -> Vector3<f64> {
     t.rotation.scaled_axis()
@@ -50,17 +21,13 @@ fn rotation_vector(t: &Isometry3<f64>) -> Vector3<f64> {
 
 #[test]
 fn visp_eye_in_hand() {
-    let dir = data_dir();
-    if !dir.is_dir() {
-        println!("skipped: {} not found", dir.display());
+    let Some(set) = visp::handeye_set() else {
         return;
-    }
+    };
     let mut poses = Vec::new();
     let mut f_m_e = Vec::new();
     let mut c_m_o = Vec::new();
-    for i in 1..=8 {
-        let fme = read_pose(&dir.join(format!("pose_fPe_{i}.yaml")));
-        let cmo = read_pose(&dir.join(format!("pose_cPo_{i}.yaml")));
+    for &(fme, cmo) in &set {
         poses.push(HandEyePose::new(fme, cmo.inverse()));
         f_m_e.push(fme);
         c_m_o.push(cmo);
@@ -76,10 +43,7 @@ fn visp_eye_in_hand() {
     let closed_emc = cal.closed_form.ee_from_target;
     let closed_fmo = cal.closed_form.camera_from_base.inverse();
 
-    let published = Isometry3::from_parts(
-        Translation3::new(53.45567035, -9.516983454, -45.10223842),
-        UnitQuaternion::from_scaled_axis(Vector3::new(-0.0234728216, -0.07938837693, 1.574587196)),
-    );
+    let published = visp::published_emc();
     let park_fmo = Isometry3::from_parts(
         Translation3::new(367.0, -123.8, 91.1),
         UnitQuaternion::from_scaled_axis(Vector3::new(-2.2024, -2.2340, 0.0059)),
@@ -199,25 +163,16 @@ fn visp_eye_in_hand() {
 /// camera measurements `cMo_i` as ViSP gives them, default options.
 #[test]
 fn visp_eye_in_hand_axxb() {
-    let dir = data_dir();
-    if !dir.is_dir() {
-        println!("skipped: {} not found", dir.display());
+    let Some(set) = visp::handeye_set() else {
         return;
-    }
-    let poses: Vec<HandEyePose> = (1..=8)
-        .map(|i| {
-            HandEyePose::new(
-                read_pose(&dir.join(format!("pose_fPe_{i}.yaml"))),
-                read_pose(&dir.join(format!("pose_cPo_{i}.yaml"))),
-            )
-        })
+    };
+    let poses: Vec<HandEyePose> = set
+        .iter()
+        .map(|&(fme, cmo)| HandEyePose::new(fme, cmo))
         .collect();
     let cal = spotcal_handeye::axxb::calibrate(&poses, &HandEyeConfig::default()).unwrap();
     assert!(cal.converged);
-    let published = Isometry3::from_parts(
-        Translation3::new(53.45567035, -9.516983454, -45.10223842),
-        UnitQuaternion::from_scaled_axis(Vector3::new(-0.0234728216, -0.07938837693, 1.574587196)),
-    );
+    let published = visp::published_emc();
     let e = cal.ee_from_camera;
     let dt = (e.translation.vector - published.translation.vector).norm();
     let dr = e.rotation.angle_to(&published.rotation);

@@ -6,21 +6,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use spotcal_kinematics::calibration::{CalibrationConfig, Measurement, calibrate};
-use spotcal_kinematics::{Geometry, PlanarPose, direct, inverse, nominal};
-
-fn perturbed(rng: &mut ChaCha8Rng) -> Geometry {
-    let mut p = nominal().params();
-    for leg in 0..3 {
-        let k = leg * 8;
-        for c in [0, 1, 3, 4, 7] {
-            p[k + c] += rng.random_range(-1.0..1.0);
-        }
-        p[k + 2] += rng.random_range(-0.005..0.005);
-        p[k + 5] += rng.random_range(-0.005..0.005);
-        p[k + 6] *= 1.0 + rng.random_range(-0.005..0.005);
-    }
-    Geometry::from_params(&p).unwrap()
-}
+use spotcal_kinematics::{PlanarPose, direct, inverse, nominal};
+use spotcal_testkit::pdtpm::perturbed_truth as perturbed;
 
 fn bench(c: &mut Criterion) {
     let g = nominal();

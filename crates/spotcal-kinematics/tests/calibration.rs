@@ -8,22 +8,7 @@ use spotcal_kinematics::calibration::{
     CalibrationConfig, Criterion, Measurement, Method, calibrate, identify, select_poses,
 };
 use spotcal_kinematics::{Geometry, KinematicsError, PlanarPose, direct_nearest, inverse, nominal};
-
-/// The nominal with every line ~1 mm / ~0.3 deg off, scales ~0.5 % and offsets ~0.5 mm.
-fn truth(rng: &mut ChaCha8Rng) -> Geometry {
-    let mut p = nominal().params();
-    for leg in 0..3 {
-        let k = leg * 8;
-        for c in [0, 1, 3, 4] {
-            p[k + c] += rng.random_range(-1.0..1.0);
-        }
-        p[k + 2] += rng.random_range(-0.3f64..0.3).to_radians();
-        p[k + 5] += rng.random_range(-0.3f64..0.3).to_radians();
-        p[k + 6] *= 1.0 + rng.random_range(-0.005..0.005);
-        p[k + 7] += rng.random_range(-0.5..0.5);
-    }
-    Geometry::from_params(&p).unwrap()
-}
+use spotcal_testkit::pdtpm::perturbed_truth as truth;
 
 fn poses(rng: &mut ChaCha8Rng, n: usize, vary_phi: bool) -> Vec<PlanarPose> {
     (0..n)

@@ -17,8 +17,7 @@ use spotcal_planar::{CalibrationConfig, LedLayout, PlanarPose, calibrate, measur
 use spotcal_render::{PlaneDisc, SpotScene, render};
 use spotcal_spots::{Detector, DetectorConfig, FrameView};
 
-#[path = "../tests/common/mod.rs"]
-mod common;
+use spotcal_testkit::planar as common;
 
 fn layout() -> LedLayout {
     common::layout(3.0)

@@ -15,8 +15,8 @@ use spotcal_planar::{
 use spotcal_render::{PlaneDisc, SpotScene, render};
 use spotcal_spots::{Detector, DetectorConfig, FrameView};
 
-mod common;
 use common::{H, W};
+use spotcal_testkit::planar as common;
 
 /// Camera tilt (degrees) and LED radius (mm) of a scene. The default scene is 20 deg, 3 mm.
 #[derive(Clone, Copy)]

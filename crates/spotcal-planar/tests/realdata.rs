@@ -4,24 +4,11 @@
 // Tests may panic on a broken invariant: that is a failure report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::PathBuf;
-
 use nalgebra::Point2;
 use spotcal_geometry::homography::{self, MlConfig};
 use spotcal_planar::{Led, LedLayout, identify};
 use spotcal_spots::{Detector, DetectorConfig, Frame, Polarity};
-
-fn realdata(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/realdata")
-        .join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skipped: {} not found", p.display());
-        None
-    }
-}
+use spotcal_testkit::realdata;
 
 fn grid() -> LedLayout {
     let leds = (0..36)

@@ -6,22 +6,9 @@
 // Tests may panic on a broken invariant: that is a failure report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::PathBuf;
-
 use nalgebra::Point2;
 use spotcal_spots::{Detector, DetectorConfig, Frame, LaserConfig, Polarity, Spot};
-
-fn realdata(rel: &str) -> Option<PathBuf> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/realdata")
-        .join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skipped: {} not found", p.display());
-        None
-    }
-}
+use spotcal_testkit::realdata;
 
 fn detect(rel: &str, cfg: DetectorConfig) -> Option<(Frame, Vec<Spot>)> {
     let path = realdata(rel)?;

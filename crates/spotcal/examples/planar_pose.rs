@@ -36,14 +36,15 @@ fn shoot(
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    // Your plate: LED centres in the end-effector frame, mm. No two distances alike, so
+    // the identification of the spots needs no ordering.
     let pos = [
         (0.0, 0.0),
-        (60.0, 0.0),
-        (0.0, 45.0),
-        (35.0, 70.0),
-        (75.0, 40.0),
-        (20.0, 22.0),
-        (-25.0, 55.0),
+        (50.0, 5.0),
+        (10.0, 40.0),
+        (45.0, 62.0),
+        (-30.0, 35.0),
+        (70.0, 38.0),
     ];
     let leds = pos
         .iter()

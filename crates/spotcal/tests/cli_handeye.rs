@@ -5,7 +5,7 @@
 // Tests may panic on a broken invariant: that is a failure report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::Output;
 
 use rand::{RngExt, SeedableRng};
@@ -71,56 +71,18 @@ fn poses_file(name: &str, poses: &[HandEyePose]) -> PathBuf {
 
 // ---------------------------------------------------------------- real ViSP data
 
-fn visp_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/realdata/visp-handeye-2018")
-}
-
-/// A ViSP `vpPoseVector` YAML file: `data:` then six `  - [value]` lines, tx ty tz in
-/// metres and the θu rotation vector in rad. Returned with the translation in mm.
-fn read_visp_pose(path: &Path) -> Isometry3<f64> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut values = Vec::new();
-    let mut in_data = false;
-    for line in text.lines() {
-        let l = line.trim();
-        if l.starts_with("data:") {
-            in_data = true;
-            continue;
-        }
-        if in_data && let Some(rest) = l.strip_prefix("- [") {
-            values.push(rest.trim_end_matches(']').trim().parse::<f64>().unwrap());
-        }
-    }
-    assert_eq!(values.len(), 6, "{}", path.display());
-    Isometry3::from_parts(
-        Translation3::new(values[0] * 1e3, values[1] * 1e3, values[2] * 1e3),
-        UnitQuaternion::from_scaled_axis(Vector3::new(values[3], values[4], values[5])),
-    )
-}
-
-/// ViSP's published eMc for this data set (mm, rad).
-fn published_emc() -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(53.45567035, -9.516983454, -45.10223842),
-        UnitQuaternion::from_scaled_axis(Vector3::new(-0.0234728216, -0.07938837693, 1.574587196)),
-    )
-}
+use spotcal_testkit::visp::published_emc;
 
 #[test]
 fn visp_eye_in_hand_matches_the_published_emc() {
-    let dir = visp_dir();
-    if !dir.is_dir() {
-        println!("skipped: {} not found", dir.display());
+    let Some(set) = spotcal_testkit::visp::handeye_set() else {
         return;
-    }
+    };
     // Eye-in-hand fMe_i eMc cMo_i = fMo, fed as base_from_ee = fMe_i,
     // camera_from_target = cMo_i^-1: then ee_from_target = eMc.
-    let poses: Vec<HandEyePose> = (1..=8)
-        .map(|i| {
-            let fme = read_visp_pose(&dir.join(format!("pose_fPe_{i}.yaml")));
-            let cmo = read_visp_pose(&dir.join(format!("pose_cPo_{i}.yaml")));
-            HandEyePose::new(fme, cmo.inverse())
-        })
+    let poses: Vec<HandEyePose> = set
+        .iter()
+        .map(|(fme, cmo)| HandEyePose::new(*fme, cmo.inverse()))
         .collect();
     let file = poses_file("visp.json", &poses);
     let file_s = file.to_str().unwrap();

@@ -7,13 +7,14 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use common::{assert_bad_input, json, spotcal};
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::{Value, json};
 use spotcal::io;
 use spotcal::kinematics::calibration::Measurement;
 use spotcal::kinematics::dk::orientation_equation;
 use spotcal::kinematics::{Geometry, PlanarPose, direct, inverse, nominal};
+use spotcal_testkit::pdtpm::perturbed_truth as truth;
 
 fn fixture() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/pdtpm/nominal.json")
@@ -172,34 +173,7 @@ fn unreachable_readings_give_no_solution() {
     assert_eq!(json(&out), json!({"solutions": []}));
 }
 
-/// The nominal with every line ~1 mm / ~0.3 deg off, scales ~0.5 % and offsets ~0.5 mm.
-fn truth(rng: &mut ChaCha8Rng) -> Geometry {
-    let mut p = nominal().params();
-    for leg in 0..3 {
-        let k = leg * 8;
-        for c in [0, 1, 3, 4] {
-            p[k + c] += rng.random_range(-1.0..1.0);
-        }
-        p[k + 2] += rng.random_range(-0.3f64..0.3).to_radians();
-        p[k + 5] += rng.random_range(-0.3f64..0.3).to_radians();
-        p[k + 6] *= 1.0 + rng.random_range(-0.005..0.005);
-        p[k + 7] += rng.random_range(-0.5..0.5);
-    }
-    Geometry::from_params(&p).unwrap()
-}
-
-fn poses(rng: &mut ChaCha8Rng, n: usize) -> Vec<PlanarPose> {
-    (0..n)
-        .map(|_| {
-            PlanarPose::new(
-                rng.random_range(-60.0..60.0),
-                rng.random_range(640.0..760.0),
-                rng.random_range(-0.35..0.35),
-            )
-            .unwrap()
-        })
-        .collect()
-}
+use spotcal_testkit::pdtpm::central_poses as poses;
 
 fn measurements(t: &Geometry, poses: &[PlanarPose]) -> Vec<Measurement> {
     poses

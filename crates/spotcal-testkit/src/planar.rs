@@ -1,9 +1,7 @@
-//! The paper-scale scene shared by the end-to-end tests and the benchmark: 7 LEDs in an
-//! asymmetric layout, a 1024 x 768 camera with f = 2048 px, 800 mm from the plate
+//! The paper-scale planar scene shared by the end-to-end tests, the benchmark and the
+//! studies: 7 LEDs in an asymmetric layout, a 1024 x 768 camera with f = 2048 px, 800 mm from the plate
 //! (2.56 px/mm: a ~400 mm field), tilted about x and rolled 0.3 rad, looking at
 //! FF (30, 720) mm.
-
-#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
 use nalgebra::{Isometry3, Matrix3, Point2, Translation3, UnitQuaternion, Vector3};
 use spotcal_geometry::camera::Intrinsics;
