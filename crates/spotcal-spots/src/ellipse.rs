@@ -52,6 +52,7 @@ fn degenerate(reason: &str) -> EllipseError {
 /// the form of OpenCV's `cv::RotatedRect` returned by `cv::fitEllipseDirect`, except that
 /// OpenCV gives full axis lengths and an angle in degrees.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Ellipse {
     /// Centre, in pixel coordinates.
     pub centre: Point2<f64>,

@@ -6,6 +6,7 @@ use crate::ellipse::Ellipse;
 
 /// How a spot's centre was measured.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum CentreMethod {
     /// Background-subtracted intensity-weighted centroid over the grown region.
@@ -19,6 +20,7 @@ pub enum CentreMethod {
 /// One detected spot. Coordinates in pixels (top-left pixel centre at (0, 0)),
 /// intensities in DN of the input bit depth.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub struct Spot {
     /// Best sub-pixel centre (see [`Spot::method`]).

@@ -117,3 +117,48 @@ fn truncated_and_non_image_files_are_errors() {
     );
     assert!(Frame::decode(b"hello, world").is_err());
 }
+
+/// With the `serde` feature, spots and configurations survive a JSON round trip, and a
+/// partial configuration takes the defaults.
+#[cfg(feature = "serde")]
+#[test]
+fn serde_round_trips() {
+    let cfg = DetectorConfig::default()
+        .min_area(5)
+        .polarity(spotcal_spots::Polarity::Dark);
+    let text = serde_json::to_string(&cfg).unwrap();
+    assert_eq!(serde_json::from_str::<DetectorConfig>(&text).unwrap(), cfg);
+    let partial: DetectorConfig = serde_json::from_str(r#"{"min_area": 7}"#).unwrap();
+    assert_eq!(partial, DetectorConfig::default().min_area(7));
+    let scene = SpotScene::new(48, 40).disc(Disc {
+        centre: Point2::new(20.3, 18.6),
+        radius: 5.0,
+        amplitude: 200.0,
+    });
+    let px: Vec<u8> = render(&scene, &mut ChaCha8Rng::seed_from_u64(2))
+        .unwrap()
+        .iter()
+        .map(|&v| v as u8)
+        .collect();
+    let view = FrameView::new(&px, 48, 40).unwrap();
+    let spots = Detector::new(DetectorConfig::default())
+        .unwrap()
+        .detect_view(&view)
+        .unwrap();
+    assert!(!spots.is_empty());
+    let text = serde_json::to_string(&spots).unwrap();
+    let back: Vec<spotcal_spots::Spot> = serde_json::from_str(&text).unwrap();
+    // serde_json's default float parser may be one ulp off: compare to 1e-14.
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-14 * a.abs().max(1.0);
+    assert_eq!(back.len(), spots.len());
+    for (b, s) in back.iter().zip(&spots) {
+        assert!(close(b.centre.x, s.centre.x) && close(b.centre.y, s.centre.y));
+        assert!(close(b.radius, s.radius) && close(b.amplitude, s.amplitude));
+        assert_eq!(
+            (b.area, b.bbox, b.method, b.saturated),
+            (s.area, s.bbox, s.method, s.saturated)
+        );
+        assert_eq!(b.contour.len(), s.contour.len());
+        assert_eq!(b.ellipse.is_some(), s.ellipse.is_some());
+    }
+}

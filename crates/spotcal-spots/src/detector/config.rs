@@ -5,6 +5,7 @@ use crate::{Result, SpotsError};
 
 /// How the detection threshold is chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum Threshold {
     /// `k_sigma` noise standard deviations above the local (tile) background.
@@ -20,6 +21,7 @@ pub enum Threshold {
 
 /// Which spots are sought.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum Polarity {
     /// Bright spots on a dark ground (LEDs, lasers).
@@ -30,6 +32,7 @@ pub enum Polarity {
 
 /// Centre estimator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[non_exhaustive]
 pub enum CentreChoice {
     /// Disc fit for spots with amplitude >= 20 noise sigmas and radius >= 1.5 px that
@@ -43,6 +46,8 @@ pub enum CentreChoice {
 
 /// Laser mode: speckle-tolerant, one dominant spot.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default))]
 #[non_exhaustive]
 pub struct LaserConfig {
     /// Gaussian smoothing before the centre estimate, px. Default 2.
@@ -76,6 +81,8 @@ impl LaserConfig {
 
 /// Detector options. Build by value: `DetectorConfig::default().min_area(5)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default))]
 #[non_exhaustive]
 pub struct DetectorConfig {
     /// Threshold rule. Default `Auto { k_sigma: 5.0 }`.
