@@ -1,6 +1,6 @@
-//! # spotcal-geometry
+#![doc = include_str!("../README.md")]
 //!
-//! The projective-geometry floor of spotcal, usable on its own:
+//! # Modules
 //!
 //! - [`homography`]: image <-> metric-plane homographies: the Harker-O'Leary closed form
 //!   (Neumayr et al. 2011, eqs. 1-16), the normalised DLT (Hartley & Zisserman, alg. 4.2),

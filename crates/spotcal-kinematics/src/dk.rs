@@ -280,6 +280,20 @@ pub fn direct_q(geometry: &Geometry, q: &[f64; 3]) -> Result<DkSolutions> {
 ///
 /// # Errors
 /// As [`direct_q`].
+///
+/// # Example
+///
+/// ```
+/// use spotcal_kinematics::{PlanarPose, direct, inverse, nominal};
+///
+/// let g = nominal();
+/// let pose = PlanarPose::new(-20.0, 690.0, -0.2)?;
+/// let solutions = direct(&g, &inverse(&g, &pose)?.readings)?;
+/// // Both assembly modes; one of them is the pose.
+/// assert_eq!(solutions.len(), 2);
+/// assert!(solutions.iter().any(|s| (s.pose.b - pose.b).abs() < 1e-9));
+/// # Ok::<(), spotcal_kinematics::KinematicsError>(())
+/// ```
 pub fn direct(geometry: &Geometry, readings: &[f64; 3]) -> Result<DkSolutions> {
     if let Some(i) = readings.iter().position(|v| !v.is_finite()) {
         return Err(KinematicsError::NonFinite {

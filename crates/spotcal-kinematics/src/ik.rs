@@ -35,6 +35,17 @@ pub(crate) fn perp(v: &Vector2<f64>) -> Vector2<f64> {
 ///
 /// # Errors
 /// [`KinematicsError::Singular`] if a rail is parallel to its fixed edge at this pose.
+///
+/// # Example
+///
+/// ```
+/// use spotcal_kinematics::{PlanarPose, inverse, nominal};
+///
+/// let j = inverse(&nominal(), &PlanarPose::new(12.5, 701.0, 0.1)?)?;
+/// // Nominal: 0.025 mm per step, zero offsets.
+/// assert!((j.q[0] - 0.025 * j.readings[0]).abs() < 1e-9);
+/// # Ok::<(), spotcal_kinematics::KinematicsError>(())
+/// ```
 pub fn inverse(geometry: &Geometry, pose: &PlanarPose) -> Result<JointValues> {
     let r = rot(pose.phi);
     let t = Vector2::new(pose.a, pose.b);

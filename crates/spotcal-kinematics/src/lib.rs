@@ -1,7 +1,6 @@
-//! # spotcal-kinematics
+#![doc = include_str!("../README.md")]
 //!
-//! Kinematics of the Planar Double Triangular Parallel Manipulator (PDTPM: three PRP
-//! legs; Daniali, Zsombor-Murray & Angeles 1993; Neumayr, Zsombor-Murray & O'Leary 2011):
+//! # Modules
 //!
 //! - [`geometry`]: the legs (fixed edge lines, rails, reading scale and offset), validated,
 //!   and their 24 raw parameters.

@@ -186,6 +186,10 @@ pub struct LaserCalibration {
 /// The design errors of [`validate_design`]; [`LaserError::InvalidParameter`] for bad
 /// options; [`LaserError::Degenerate`] if no starting point is valid or the final fit does
 /// not determine all 13 parameters.
+///
+/// # Example
+///
+/// The [crate-level quick start](crate) plans the paper's protocol, predicts the spots and calibrates all 13 parameters.
 pub fn calibrate(
     camera: &Camera,
     samples: &[Sample],

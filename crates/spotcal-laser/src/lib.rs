@@ -1,10 +1,6 @@
-//! # spotcal-laser
+#![doc = include_str!("../README.md")]
 //!
-//! Laser eye-to-hand-workspace calibration (Hu & Chang, "Eye-hand-workspace calibration
-//! using laser pointer projection on plane surface", Industrial Robot 39(2), 2012): a
-//! laser pointer on the robot's hand, its spot on a plane seen by a calibrated camera,
-//! and from hand poses and spot pixels all 13 parameters: the camera in the robot base,
-//! the plane in the camera, the beam in the hand.
+//! # Modules
 //!
 //! - [`model`]: the parameters and the forward model (spot pixel of a hand pose) with
 //!   its exact Jacobian.

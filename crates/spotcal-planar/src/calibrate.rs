@@ -136,6 +136,10 @@ pub(crate) fn undistort(camera: &Option<Camera>, p: &Point2<f64>) -> Result<Poin
 /// Calibrate from the spots of one image taken at the calibration pose `pose`.
 /// LEDs are identified automatically (order unknown, some may be missing, stray spots
 /// may be present); at least 4 must be found.
+///
+/// # Example
+///
+/// The [crate-level quick start](crate) renders a plate at a known pose, calibrates and measures a new pose.
 pub fn calibrate(
     spots: &[Spot],
     layout: &LedLayout,

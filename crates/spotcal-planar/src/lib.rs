@@ -1,11 +1,4 @@
-//! # spotcal-planar
-//!
-//! Planar pose of a planar parallel robot's end effector from one camera and an LED array
-//! (Neumayr, Zsombor-Murray & O'Leary 2011): the LED layout, identification of detected
-//! spots, camera calibration at a known pose (`ff_from_image`, by the Harker-O'Leary closed
-//! form refined on the LEDs' contours, eqs. 17-21), and pose measurement `(a, b, phi)` by
-//! 2-D Procrustes (eq. 22) with its covariance. No hand-eye calibration is needed: the
-//! homography maps the image straight to the robot's fixed frame.
+#![doc = include_str!("../README.md")]
 //!
 //! # Conventions
 //!
@@ -30,3 +23,6 @@ pub use layout::{Led, LedLayout, Symmetry};
 pub use measure::{PoseMeasurement, measure};
 pub use pose::{PoseFit, fit_pose};
 pub use spotcal_geometry::planar_pose::{PlanarPose, wrap};
+
+/// `nalgebra`, re-exported so users name the same types.
+pub use spotcal_geometry::nalgebra;

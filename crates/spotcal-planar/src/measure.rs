@@ -39,6 +39,10 @@ impl PoseMeasurement {
 /// Measure the EE pose from the spots of one image. Needs at least 2 identified LEDs.
 /// Each spot's `centre_std` (px) enters the covariance; spots without one count with
 /// `fallback_std_px`.
+///
+/// # Example
+///
+/// The [crate-level quick start](crate) renders a plate at a known pose, calibrates and measures a new pose.
 pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Result<PoseMeasurement> {
     let h = &cal.ff_from_image;
     let centres: Vec<Point2<f64>> = spots

@@ -24,7 +24,7 @@ pub enum RenderError {
     /// infinity), so it is not a bounded region of the image.
     #[error("the image of plane disc {index} crosses the horizon")]
     BeyondHorizon {
-        /// Index of the disc in [`SpotScene::plane_discs`].
+        /// Index of the disc in [`crate::SpotScene::plane_discs`].
         index: usize,
     },
     /// A pixel buffer does not have `width * height` values.

@@ -22,6 +22,10 @@ use crate::scene::{SpotScene, validate};
 /// [`RenderError::InvalidHomography`] if there are plane discs but no homography, or the
 /// homography is non-finite or singular, and [`RenderError::BeyondHorizon`] if the image
 /// of a plane disc is not bounded.
+///
+/// # Example
+///
+/// The [crate-level quick start](crate) renders a disc and checks its flux.
 pub fn render_ideal(scene: &SpotScene) -> Result<Vec<f64>, RenderError> {
     let plane_map = validate(scene)?;
     let width = scene.width as usize;
@@ -118,6 +122,10 @@ pub fn render_ideal(scene: &SpotScene) -> Result<Vec<f64>, RenderError> {
 /// # Errors
 ///
 /// As [`render_ideal`].
+///
+/// # Example
+///
+/// The [crate-level quick start](crate) renders a noisy 8-bit frame from a seed.
 pub fn render<R: Rng + ?Sized>(scene: &SpotScene, rng: &mut R) -> Result<Vec<f64>, RenderError> {
     let mut image = render_ideal(scene)?;
     let ceiling = scene.max_value.floor();

@@ -1,18 +1,9 @@
-//! # spotcal
+#![doc = include_str!("../README.md")]
 //!
-//! Single-camera planar metrology and camera-aided robot calibration. This facade
-//! re-exports the focused crates, so one dependency gives the whole toolkit:
+//! # Modules
 //!
-//! | module | crate | what |
-//! |---|---|---|
-//! | [`geometry`] | `spotcal-geometry` | homographies, camera model, rotations, rigid fits, least squares |
-//! | [`spots`] | `spotcal-spots` | bright-spot detection, sub-pixel centres and contours |
-//! | [`render`] | `spotcal-render` | synthetic spot and LED-plate images (the forward model) |
-//! | [`planar`] | `spotcal-planar` | LED layout, identification, camera calibration, planar pose |
-//! | [`laser`] | `spotcal-laser` | laser eye-to-hand-workspace calibration |
-//! | [`handeye`] | `spotcal-handeye` | hand-eye and robot-world-hand-eye calibration (AX=YB) |
-//! | [`kinematics`] | `spotcal-kinematics` | PDTPM kinematics and kinematic calibration |
-//!
+//! [`geometry`], [`spots`], [`render`], [`planar`], [`laser`], [`handeye`] and
+//! [`kinematics`] are the domain crates; [`prelude`] names what most programs need.
 //! [`overlay`] draws results on images for a person to check.
 //! [`io`] holds the file formats of the command-line contract (`cli-contract.md`); the
 //! domain crates never see paths or JSON.

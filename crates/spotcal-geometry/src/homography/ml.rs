@@ -187,6 +187,23 @@ fn image_point_jacobian(g: &Matrix3<f64>, p: &Point2<f64>) -> Option<SMatrix<f64
 /// The full default estimate: Harker-O'Leary closed form, then ML refinement.
 /// Corresponds to OpenCV's `cv::findHomography(src, dst, 0)` (DLT + LM) with the closed
 /// form swapped for Harker's.
+///
+/// # Example
+///
+/// ```
+/// use spotcal_geometry::homography::estimate;
+/// use spotcal_geometry::nalgebra::Point2;
+///
+/// // Five plane points (mm) and where a camera sees them (px), with a little noise.
+/// let plane = [(0.0, 0.0), (60.0, 0.0), (0.0, 45.0), (35.0, 70.0), (75.0, 40.0)];
+/// let pixel = [(400.0, 300.0), (550.1, 297.0), (404.4, 408.0), (492.0, 467.9), (590.0, 394.0)];
+/// let plane: Vec<_> = plane.iter().map(|&(x, y)| Point2::new(x, y)).collect();
+/// let image: Vec<_> = pixel.iter().map(|&(x, y)| Point2::new(x, y)).collect();
+/// let fit = estimate(&image, &plane)?;
+/// // With n > 4 the noise level is estimated and the covariance reported.
+/// assert!(fit.sigma_px.is_some() && fit.covariance.is_some());
+/// # Ok::<(), spotcal_geometry::GeometryError>(())
+/// ```
 pub fn estimate(image: &[Point2<f64>], plane: &[Point2<f64>]) -> Result<MlEstimate> {
     // Validate and normalise once for both stages.
     let nd = validate(image, plane)?;

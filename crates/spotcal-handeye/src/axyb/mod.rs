@@ -294,6 +294,10 @@ pub fn closed_form(
 /// # Errors
 /// As [`closed_form`]; also [`HandEyeError::Degenerate`] when the refined normal equations
 /// are singular, and [`HandEyeError::InvalidParameter`] for an invalid weight.
+///
+/// # Example
+///
+/// The [crate-level quick start](crate) recovers both transforms from eight poses.
 pub fn calibrate(
     poses: &[HandEyePose],
     config: &HandEyeConfig,

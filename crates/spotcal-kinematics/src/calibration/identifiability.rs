@@ -141,8 +141,8 @@ fn analyse(j: &DMatrix<f64>, tol: f64) -> Result<Identifiability> {
 /// The identifiable parameter set of a design (poses and readings) at `geometry`.
 ///
 /// # Errors
-/// [`KinematicsError::NonFinite`], [`KinematicsError::Singular`] for a pose at a leg
-/// singularity, [`KinematicsError::InvalidParameter`] for bad options.
+/// [`crate::KinematicsError::NonFinite`], [`crate::KinematicsError::Singular`] for a pose at a leg
+/// singularity, [`crate::KinematicsError::InvalidParameter`] for bad options.
 pub fn identify(
     geometry: &Geometry,
     data: &[Measurement],

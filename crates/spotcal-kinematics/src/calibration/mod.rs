@@ -281,6 +281,10 @@ impl Problem for SubProblem<'_> {
 /// parameter count; [`KinematicsError::Degenerate`] when fewer than 18 parameters are
 /// identifiable is *not* an error (the reduced set is calibrated and reported), but a rank
 /// of 0 is; plus the errors of [`identify`].
+///
+/// # Example
+///
+/// The [crate-level quick start](crate) calibrates a perturbed robot from poses measured at known readings.
 pub fn calibrate(
     nominal: &Geometry,
     data: &[Measurement],

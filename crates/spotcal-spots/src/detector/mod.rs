@@ -40,6 +40,25 @@ impl Detector {
     }
 
     /// Detect spots in a frame of either bit depth.
+    ///
+    /// # Example
+    ///
+    /// ```
+    /// use spotcal_spots::{Detector, DetectorConfig, Frame};
+    ///
+    /// // A 16 x 16 frame with a 3 x 3 bright square centred on pixel (7, 9).
+    /// let mut data = vec![5u8; 256];
+    /// for y in 8..=10 {
+    ///     for x in 6..=8 {
+    ///         data[y * 16 + x] = 180;
+    ///     }
+    /// }
+    /// let frame = Frame::gray8(16, 16, data)?;
+    /// let spots = Detector::new(DetectorConfig::default())?.detect(&frame)?;
+    /// assert_eq!(spots.len(), 1);
+    /// assert!((spots[0].centre.x - 7.0).abs() < 1e-6 && (spots[0].centre.y - 9.0).abs() < 1e-6);
+    /// # Ok::<(), spotcal_spots::SpotsError>(())
+    /// ```
     pub fn detect(&self, frame: &Frame) -> Result<Vec<Spot>> {
         match frame {
             Frame::Gray8 {
