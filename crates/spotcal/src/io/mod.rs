@@ -18,7 +18,8 @@
 //! | `intrinsics` | camera intrinsics: spotcal JSON, OpenCV FileStorage, ROS `camera_info` |
 //! | `pairs` | the homography pairs file |
 //! | `homography` | the `spotcal homography` output |
-//! | `laser` | rigid transforms, laser samples and the laser calibration report |
+//! | `rigid` | the rigid transform `{"rotation", "translation"}` |
+//! | `laser` | laser samples and the laser calibration report |
 //! | `handeye` | hand-eye poses and the hand-eye report |
 //! | `pdtpm` | PDTPM geometry, measurements and the kinematic calibration report |
 
@@ -39,6 +40,7 @@ mod matrix;
 mod pairs;
 mod pdtpm;
 mod pretty;
+mod rigid;
 mod spots;
 
 pub use calibration::{calibration_json, read_calibration};
@@ -47,8 +49,7 @@ pub use homography::homography_json;
 pub use image::read_frame;
 pub use intrinsics::{intrinsics_json, read_intrinsics};
 pub use laser::{
-    ROTATION_FILE_TOLERANCE, laser_calibration_json, laser_params_json, laser_samples_json,
-    read_laser_samples, rigid_json,
+    laser_calibration_json, laser_params_json, laser_samples_json, read_laser_samples,
 };
 pub use layout::{layout_json, read_layout};
 pub use matrix::matrix3_json;
@@ -57,6 +58,7 @@ pub use pdtpm::{
     geometry_json, kinematic_calibration_json, measurements_json, read_geometry, read_measurements,
 };
 pub use pretty::to_pretty_string;
+pub use rigid::{ROTATION_FILE_TOLERANCE, rigid_json};
 pub use spots::spot_json;
 
 /// Errors reading or writing contract files.
@@ -192,7 +194,7 @@ pub fn write_json(value: &Value, path: Option<&Path>) -> Result<(), IoError> {
     }
 }
 
-/// Helpers of the round-trip tests.
+/// Helpers of the round-trip tests: a scratch file and a tolerance comparison.
 #[cfg(test)]
 pub(crate) mod test_util {
     use std::path::PathBuf;
@@ -207,6 +209,11 @@ pub(crate) mod test_util {
         let path = dir.join(name);
         super::write_json(value, Some(&path)).unwrap();
         path
+    }
+
+    /// `|a - b| <= tol` entry by entry.
+    pub(crate) fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= tol)
     }
 }
 
