@@ -197,18 +197,35 @@ pub fn write_json(value: &Value, path: Option<&Path>) -> Result<(), IoError> {
 /// Helpers of the round-trip tests: a scratch file and a tolerance comparison.
 #[cfg(test)]
 pub(crate) mod test_util {
-    use std::path::PathBuf;
+    use std::ops::Deref;
+    use std::path::{Path, PathBuf};
 
     use serde_json::Value;
 
-    /// Write `value` with [`super::write_json`] to a fresh scratch file and return its
-    /// path.
-    pub(crate) fn scratch(name: &str, value: &Value) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("spotcal-io-test-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join(name);
+    /// A scratch file, removed when dropped; it derefs to its path.
+    pub(crate) struct Scratch(PathBuf);
+
+    impl Deref for Scratch {
+        type Target = Path;
+
+        fn deref(&self) -> &Path {
+            &self.0
+        }
+    }
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_file(&self.0);
+        }
+    }
+
+    /// `value` written with [`super::write_json`] to a scratch file of its own (the
+    /// process id keeps concurrent test runs apart).
+    pub(crate) fn scratch(name: &str, value: &Value) -> Scratch {
+        let path =
+            std::env::temp_dir().join(format!("spotcal-io-test-{}-{name}", std::process::id()));
         super::write_json(value, Some(&path)).unwrap();
-        path
+        Scratch(path)
     }
 
     /// `|a - b| <= tol` entry by entry.
