@@ -176,7 +176,8 @@ pub fn calibrate(
         .iter()
         .map(|p| HandEyePose::new(p.base_from_ee.inverse(), p.camera_from_target))
         .collect();
-    let r = axyb::refine(&inverted, &initial.as_axyb(), config)?;
+    // The closed form checked the poses; the inverted ones pass the same checks.
+    let r = axyb::refine_checked(&inverted, initial.as_axyb(), config)?;
     let camera_from_ee = r.camera_from_base;
     let covariance = from_axyb_covariance(&camera_from_ee, &r.covariance);
     let std = HandEyeStd::from_covariance(&covariance);

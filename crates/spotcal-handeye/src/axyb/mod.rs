@@ -304,7 +304,7 @@ pub fn calibrate(
 ) -> Result<HandEyeCalibration, HandEyeError> {
     check_rotation_weight(config)?;
     let initial = closed_form(poses, config)?;
-    refine(poses, &initial, config)
+    refine_checked(poses, initial, config)
 }
 
 fn check_rotation_weight(config: &HandEyeConfig) -> Result<(), HandEyeError> {
@@ -336,7 +336,15 @@ pub fn refine(
             index: 0,
         });
     }
-    let initial = *initial;
+    refine_checked(poses, *initial, config)
+}
+
+/// [`refine`] on inputs that passed its checks (the closed form's are the same).
+pub(crate) fn refine_checked(
+    poses: &[HandEyePose],
+    initial: HandEyeTransforms,
+    config: &HandEyeConfig,
+) -> Result<HandEyeCalibration, HandEyeError> {
     let frame = config.residual_frame;
     let mut weight = match config.rotation_weight {
         Some(w) => w,

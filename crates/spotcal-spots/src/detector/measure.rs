@@ -237,16 +237,18 @@ fn fit_centre<T: Pixel>(win: &Window, start: &FitStart) -> Option<DiscFit> {
         y: Vec::new(),
         v: Vec::new(),
     };
-    for i in 0..win.ww * win.wh {
-        let (x, y) = win.xy(i);
-        let (px, py) = (x as f64, y as f64);
-        let rho = ((px - start.centroid.x).powi(2) + (py - start.centroid.y).powi(2)).sqrt();
-        if win.excluded[i] || win.values[i] >= T::MAX || (rho - start.radius).abs() > band {
-            continue;
+    for yy in 0..win.wh {
+        for xx in 0..win.ww {
+            let i = yy * win.ww + xx;
+            let (px, py) = ((win.x0 + xx) as f64, (win.y0 + yy) as f64);
+            let rho = ((px - start.centroid.x).powi(2) + (py - start.centroid.y).powi(2)).sqrt();
+            if win.excluded[i] || win.values[i] >= T::MAX || (rho - start.radius).abs() > band {
+                continue;
+            }
+            s.x.push(px);
+            s.y.push(py);
+            s.v.push(win.values[i]);
         }
-        s.x.push(px);
-        s.y.push(py);
-        s.v.push(win.values[i]);
     }
     let (r0, a0) = (start.radius, start.amplitude);
     let plausible = |f: &DiscFit| {
