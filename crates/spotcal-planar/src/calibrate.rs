@@ -8,7 +8,7 @@ use spotcal_spots::Spot;
 
 use crate::PlanarPose;
 use crate::contour_refine::{ContourRefineConfig, LedContour, refine_on_contours};
-use crate::identify::{self, Match};
+use crate::identify::{self, IdentifyConfig, Match, Observation, ViewModel};
 use crate::layout::LedLayout;
 use crate::{PlanarError, Result};
 
@@ -23,16 +23,26 @@ pub enum CalibrationMethod {
     /// Neumayr eqs. 17-21: the LEDs' sub-pixel contours fitted to the known circles
     /// (free of the perspective bias of blob centres). The default.
     Contours,
+    /// The plate's pose in front of the given camera (PnP on the blob centres, 6
+    /// parameters instead of the homography's 8). Used whenever fewer than 5 LEDs are
+    /// identified and a camera is known: the centres of 4 LEDs fit any homography
+    /// exactly, and a homography from 4 contours rests on their shape alone.
+    CameraPose,
 }
 
-/// Calibration options. Build by value; defaults: `Contours`, no camera model.
+/// Calibration options. Build by value; defaults: `Contours`, no camera model, the
+/// default [`IdentifyConfig`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub struct CalibrationConfig {
     /// Estimator after the closed form.
     pub method: CalibrationMethod,
-    /// Known intrinsics and distortion: centres and contours are undistorted first.
+    /// Known intrinsics and distortion: centres and contours are undistorted first, and
+    /// the identification's view model becomes the camera's (a 4-LED plate can then be
+    /// verified: its pose has 6 parameters, a homography 8).
     pub camera: Option<Camera>,
+    /// How the spots are identified (handedness, image frame, model tolerance).
+    pub identify: IdentifyConfig,
 }
 
 impl Default for CalibrationConfig {
@@ -40,6 +50,7 @@ impl Default for CalibrationConfig {
         Self {
             method: CalibrationMethod::Contours,
             camera: None,
+            identify: IdentifyConfig::default(),
         }
     }
 }
@@ -55,7 +66,15 @@ impl CalibrationConfig {
         self.camera = Some(c);
         self
     }
+    /// Set the identification options.
+    pub fn identify(mut self, i: IdentifyConfig) -> Self {
+        self.identify = i;
+        self
+    }
 }
+
+/// Fallback standard deviation of a spot centre without one, px.
+pub(crate) const FALLBACK_SIGMA_PX: f64 = 0.05;
 
 /// A camera calibration: the image-to-fixed-frame homography and what it was made from.
 #[derive(Debug, Clone, PartialEq)]
@@ -150,17 +169,54 @@ pub fn calibrate(
         .iter()
         .map(|s| undistort(&config.camera, &s.centre))
         .collect::<Result<_>>()?;
-    let id = identify::in_image(&centres, layout, 4)?;
+    let obs: Vec<Observation> = spots
+        .iter()
+        .zip(&centres)
+        .map(|(s, c)| Observation::from_spot(s, *c, FALLBACK_SIGMA_PX))
+        .collect();
+    let mut id_config = config.identify;
+    if let (Some(cam), ViewModel::Homography) = (&config.camera, id_config.model) {
+        id_config.model = ViewModel::Camera(cam.intrinsics);
+    }
+    let id = identify::in_image(&obs, layout, &id_config)?;
     let ee = layout.positions();
     let img: Vec<_> = id.matches.iter().map(|m| centres[m.spot]).collect();
     let ff: Vec<_> = id.matches.iter().map(|m| pose.apply(&ee[m.led])).collect();
     let closed = harker(&img, &ff)?;
-    let (ff_from_image, covariance, radius_offset) = match config.method {
+    // The centres' noise when the fit leaves no redundancy to estimate it from.
+    let sigma_px = {
+        let mut s: Vec<f64> = id
+            .matches
+            .iter()
+            .map(|m| identify::effective_sigma(&obs[m.spot]))
+            .collect();
+        s.sort_by(f64::total_cmp);
+        s[s.len() / 2]
+    };
+    let method = match (&config.camera, img.len()) {
+        (Some(_), n) if n < 5 => CalibrationMethod::CameraPose,
+        _ => config.method,
+    };
+    let (ff_from_image, covariance, radius_offset) = match method {
         CalibrationMethod::ClosedForm => (closed, None, None),
         CalibrationMethod::CentreMl => {
-            let est = refine_ml(&closed, &img, &ff, &MlConfig::default())?;
+            let ml = if img.len() > 4 {
+                MlConfig::default()
+            } else {
+                MlConfig::default().pixel_sigma(sigma_px)
+            };
+            let est = refine_ml(&closed, &img, &ff, &ml)?;
             let cov = est.covariance.as_ref().map(|c| c.plane_from_image());
             (est.homography, cov, None)
+        }
+        CalibrationMethod::CameraPose => {
+            // Only reached with a camera (see `method` above).
+            let cam = config.camera.ok_or_else(|| PlanarError::Invalid {
+                name: "method",
+                reason: "camera_pose needs a camera".into(),
+            })?;
+            let (h, cov) = camera_pose_homography(&cam, &img, &ff, sigma_px)?;
+            (h, Some(cov), None)
         }
         CalibrationMethod::Contours => {
             let leds = contours_of(spots, &id.matches, &ff, &config.camera)?;
@@ -200,12 +256,87 @@ pub fn calibrate(
             .collect(),
         rms_mm: (ss_mm / k).sqrt(),
         rms_px: (ss_px / k).sqrt(),
-        method: config.method,
+        method,
         covariance,
         radius_offset,
         camera: config.camera,
         ambiguous: id.ambiguous,
     })
+}
+
+/// `ff_from_image` of the plate's pose by PnP (undistorted centres, the camera's
+/// intrinsics), and the 8x8 covariance of its entries propagated from the pose's
+/// covariance at the known centre noise (central differences of the entries).
+fn camera_pose_homography(
+    cam: &Camera,
+    img: &[Point2<f64>],
+    ff: &[Point2<f64>],
+    sigma_px: f64,
+) -> Result<(Homography, SMatrix<f64, 8, 8>)> {
+    use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
+    use spotcal_geometry::camera::Distortion;
+    use spotcal_geometry::pnp::{PnpConfig, solve_pnp};
+    let pinhole = Camera::new(cam.intrinsics, Distortion::none());
+    let object: Vec<Point3<f64>> = ff.iter().map(|p| Point3::new(p.x, p.y, 0.0)).collect();
+    let sol = solve_pnp(
+        &pinhole,
+        &object,
+        img,
+        &PnpConfig::default().pixel_sigma(sigma_px),
+    )?;
+    let k = cam.intrinsics.matrix();
+    let entries = |pose: &Isometry3<f64>| -> Option<[f64; 8]> {
+        let r = pose.rotation.to_rotation_matrix();
+        let m = k * Matrix3::from_columns(&[
+            r.matrix().column(0).into_owned(),
+            r.matrix().column(1).into_owned(),
+            pose.translation.vector,
+        ]);
+        let g = m.try_inverse()?;
+        let g = g / g[(2, 2)];
+        Some([
+            g[(0, 0)],
+            g[(0, 1)],
+            g[(0, 2)],
+            g[(1, 0)],
+            g[(1, 1)],
+            g[(1, 2)],
+            g[(2, 0)],
+            g[(2, 1)],
+        ])
+    };
+    let pose = sol.camera_from_object;
+    let singular = || PlanarError::Degenerate {
+        reason: "the plate's pose gives a singular homography".into(),
+    };
+    let e0 = entries(&pose).ok_or_else(singular)?;
+    // d entries / d (w, t): w the rotation increment on the right (the PnP covariance's).
+    let mut jac = SMatrix::<f64, 8, 6>::zeros();
+    for c in 0..6 {
+        let step = if c < 3 {
+            1e-7
+        } else {
+            1e-6 * pose.translation.vector.norm().max(1.0)
+        };
+        let moved = |sgn: f64| {
+            let mut d = [0.0; 6];
+            d[c] = sgn * step;
+            Isometry3::from_parts(
+                Translation3::from(pose.translation.vector + Vector3::new(d[3], d[4], d[5])),
+                pose.rotation * UnitQuaternion::from_scaled_axis(Vector3::new(d[0], d[1], d[2])),
+            )
+        };
+        let (ep, em) = (
+            entries(&moved(1.0)).ok_or_else(singular)?,
+            entries(&moved(-1.0)).ok_or_else(singular)?,
+        );
+        for r in 0..8 {
+            jac[(r, c)] = (ep[r] - em[r]) / (2.0 * step);
+        }
+    }
+    let cov = jac * sol.covariance * jac.transpose();
+    let g = Matrix3::new(e0[0], e0[1], e0[2], e0[3], e0[4], e0[5], e0[6], e0[7], 1.0);
+    Ok((Homography::from_plane_from_image(g)?, cov))
 }
 
 fn contours_of(

@@ -41,7 +41,7 @@ pub enum PlanarError {
         reason: String,
     },
     /// The detected spots could not be matched to the layout.
-    #[error("identification failed: {reason}")]
+    #[error("not identified: {reason}")]
     Identification {
         /// Why.
         reason: String,

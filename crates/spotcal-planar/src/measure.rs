@@ -7,7 +7,7 @@ use spotcal_spots::Spot;
 
 use crate::PlanarPose;
 use crate::calibrate::{Calibration, CalibrationMethod, undistort};
-use crate::identify;
+use crate::identify::{self, IdentifyConfig, Observation};
 use crate::pose::fit_pose;
 use crate::{PlanarError, Result};
 
@@ -36,9 +36,9 @@ impl PoseMeasurement {
     }
 }
 
-/// Measure the EE pose from the spots of one image. Needs at least 2 identified LEDs.
-/// Each spot's `centre_std` (px) enters the covariance; spots without one count with
-/// `fallback_std_px`.
+/// Measure the EE pose from the spots of one image. The LEDs are identified on the plane
+/// and verified (`identify::on_plane`): at least 3 are needed. Each spot's `centre_std`
+/// (px) enters the covariance; spots without one count with `fallback_std_px`.
 ///
 /// # Example
 ///
@@ -49,14 +49,36 @@ pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Resul
         .iter()
         .map(|s| undistort(&cal.camera, &s.centre))
         .collect::<Result<_>>()?;
-    let mapped: Vec<Point2<f64>> = centres
+    let g = h.plane_from_image() / h.plane_from_image()[(2, 2)];
+    let on_plane: Vec<FfPoint> = centres
         .iter()
-        .map(|p| h.to_plane(p))
+        .map(|p| ff_point(&g, p))
         .collect::<Option<_>>()
         .ok_or_else(|| PlanarError::Degenerate {
             reason: "a spot maps to infinity on the plane".into(),
         })?;
-    let id = identify::on_plane(&mapped, &cal.layout)?;
+    let mapped: Vec<Point2<f64>> = on_plane.iter().map(|f| f.position).collect();
+    // The calibration's own fit residual is the model error of the image-to-plane map;
+    // no spot is trusted beyond it.
+    let model_px = cal.rms_px / std::f64::consts::SQRT_2;
+    let obs: Vec<Observation> = spots
+        .iter()
+        .zip(&on_plane)
+        .map(|(s, f)| {
+            let px = Observation::from_spot(s, f.position, fallback_std_px)
+                .sigma
+                .max(model_px);
+            let mut var = px * px * (f.jq * f.jq.transpose()).trace() / 2.0;
+            if let Some(c) = &cal.covariance {
+                var += (f.jh * c * f.jh.transpose()).trace() / 2.0;
+            }
+            let mut o = Observation::from_spot(s, f.position, fallback_std_px);
+            o.sigma = var.sqrt();
+            o.radius = Some(s.radius * f.jq.determinant().abs().sqrt());
+            o
+        })
+        .collect();
+    let id = identify::on_plane(&obs, &cal.layout, &IdentifyConfig::default())?;
     let ee_all = cal.layout.positions();
     let ee: Vec<_> = id.matches.iter().map(|m| ee_all[m.led]).collect();
     // With a contour calibration, each LED's FF centre is the centre of the circle its
@@ -88,7 +110,6 @@ pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Resul
         .collect();
     // Covariance of the FF points: centre noise through H (independent per LED) plus the
     // homography's uncertainty (shared by all LEDs).
-    let g = h.plane_from_image() / h.plane_from_image()[(2, 2)];
     let n = ee.len();
     let mut j_h = DMatrix::zeros(2 * n, 8);
     let mut cov = DMatrix::zeros(2 * n, 2 * n);
@@ -105,12 +126,7 @@ pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Resul
         j_h[(2 * k, 7)] = -x * q[1];
         j_h[(2 * k + 1, 6)] = -y * q[0];
         j_h[(2 * k + 1, 7)] = -y * q[1];
-        let jq = Matrix2::new(
-            (g[(0, 0)] - x * g[(2, 0)]) / w,
-            (g[(0, 1)] - x * g[(2, 1)]) / w,
-            (g[(1, 0)] - y * g[(2, 0)]) / w,
-            (g[(1, 1)] - y * g[(2, 1)]) / w,
-        );
+        let jq = on_plane[m.spot].jq;
         let cx = match circles[k] {
             Some((_, var)) => Matrix2::new(var, 0.0, 0.0, var),
             None => {
@@ -140,6 +156,46 @@ pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Resul
             .map(|m| cal.layout.leds()[m.led].id.clone())
             .collect(),
         rms_mm: fit.rms_mm,
+    })
+}
+
+/// A pixel mapped to FF with the map's derivatives.
+struct FfPoint {
+    position: Point2<f64>,
+    /// `d position / d pixel`.
+    jq: Matrix2<f64>,
+    /// `d position / d (the 8 entries of ff_from_image, [2][2] = 1)`.
+    jh: SMatrix<f64, 2, 8>,
+}
+
+/// `p` through `g` (`ff_from_image` scaled to `[2][2] = 1`), or `None` at the horizon.
+fn ff_point(g: &Matrix3<f64>, p: &Point2<f64>) -> Option<FfPoint> {
+    let w = g[(2, 0)] * p.x + g[(2, 1)] * p.y + 1.0;
+    if !(w.abs() > 1e-12) {
+        return None;
+    }
+    let x = (g[(0, 0)] * p.x + g[(0, 1)] * p.y + g[(0, 2)]) / w;
+    let y = (g[(1, 0)] * p.x + g[(1, 1)] * p.y + g[(1, 2)]) / w;
+    let q = [p.x / w, p.y / w, 1.0 / w];
+    let mut jh = SMatrix::<f64, 2, 8>::zeros();
+    for c in 0..3 {
+        jh[(0, c)] = q[c];
+        jh[(1, 3 + c)] = q[c];
+    }
+    jh[(0, 6)] = -x * q[0];
+    jh[(0, 7)] = -x * q[1];
+    jh[(1, 6)] = -y * q[0];
+    jh[(1, 7)] = -y * q[1];
+    let jq = Matrix2::new(
+        (g[(0, 0)] - x * g[(2, 0)]) / w,
+        (g[(0, 1)] - x * g[(2, 1)]) / w,
+        (g[(1, 0)] - y * g[(2, 0)]) / w,
+        (g[(1, 1)] - y * g[(2, 1)]) / w,
+    );
+    (x.is_finite() && y.is_finite()).then_some(FfPoint {
+        position: Point2::new(x, y),
+        jq,
+        jh,
     })
 }
 

@@ -6,7 +6,8 @@
 
 use nalgebra::Point2;
 use spotcal_geometry::homography::{self, MlConfig};
-use spotcal_planar::{Led, LedLayout, identify};
+use spotcal_planar::identify::{self, Handedness, IdentifyConfig, Observation, ViewModel};
+use spotcal_planar::{Led, LedLayout};
 use spotcal_spots::{Detector, DetectorConfig, Frame, Polarity};
 use spotcal_testkit::realdata;
 
@@ -36,8 +37,15 @@ fn visp_circle_grid_homography_residuals() {
         .detect(&frame)
         .unwrap();
         let centres: Vec<Point2<f64>> = spots.iter().map(|s| s.centre).collect();
+        let obs: Vec<Observation> = spots
+            .iter()
+            .map(|s| Observation::from_spot(s, s.centre, 0.05))
+            .collect();
         let layout = grid();
-        let id = identify::in_image(&centres, &layout, 24).unwrap();
+        let id = match identify::in_image(&obs, &layout, &IdentifyConfig::default()) {
+            Ok(id) => id,
+            Err(e) => panic!("circles-0{k}: {e}"),
+        };
         assert!(id.ambiguous, "the grid is symmetric");
         let img: Vec<_> = id.matches.iter().map(|m| centres[m.spot]).collect();
         let pl: Vec<_> = id
@@ -81,6 +89,10 @@ fn smocap_marker_m0_is_identified() {
         .detect(&frame)
         .unwrap();
     let centres: Vec<Point2<f64>> = spots.iter().map(|s| s.centre).collect();
+    let obs: Vec<Observation> = spots
+        .iter()
+        .map(|s| Observation::from_spot(s, s.centre, 0.05))
+        .collect();
     // smocap's m0: (0, 0), (0, 45), (0, -45), (40, 0) mm: mirror-symmetric about y = 0.
     let p = [(0.0, 0.0), (0.0, 45.0), (0.0, -45.0), (40.0, 0.0)];
     let layout = LedLayout::new(
@@ -94,9 +106,20 @@ fn smocap_marker_m0_is_identified() {
             .collect(),
     )
     .unwrap();
-    let id = identify::in_image(&centres, &layout, 4).unwrap();
+    // Four LEDs with three on a line: no homography can be checked. The ceiling camera
+    // looks straight down, so the view is a similarity, known to about a pixel (lens
+    // distortion, the LEDs' blooming).
+    let config = IdentifyConfig::default()
+        .model(ViewModel::Similarity)
+        .handedness(Handedness::Any)
+        .tolerance(1.5);
+    let id = identify::in_image(&obs, &layout, &config).unwrap();
     assert_eq!(id.matches.len(), 4);
     assert!(id.ambiguous, "m0 is mirror-symmetric");
+    assert!(
+        identify::in_image(&obs, &layout, &IdentifyConfig::default()).is_err(),
+        "a 4-LED marker under an unknown homography is refused"
+    );
     // The centre LED (0, 0) is unique under the symmetry: the spot near (807.9, 729.0)
     // (README cross-check), between the other three.
     let centre_spot = id.matches.iter().find(|m| m.led == 0).unwrap().spot;

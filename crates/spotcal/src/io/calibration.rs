@@ -46,6 +46,7 @@ fn method_name(m: CalibrationMethod) -> &'static str {
     match m {
         CalibrationMethod::ClosedForm => "closed_form",
         CalibrationMethod::CentreMl => "centre_ml",
+        CalibrationMethod::CameraPose => "camera_pose",
         _ => "contours",
     }
 }
@@ -82,6 +83,7 @@ impl CalibrationFile {
             None | Some("contours") => CalibrationMethod::Contours,
             Some("centre_ml") => CalibrationMethod::CentreMl,
             Some("closed_form") => CalibrationMethod::ClosedForm,
+            Some("camera_pose") => CalibrationMethod::CameraPose,
             Some(other) => {
                 return Err(field_err(
                     path,
