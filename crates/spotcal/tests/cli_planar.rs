@@ -83,6 +83,9 @@ fn calibrate(cal_img: &Path) -> PathBuf {
         layout.to_str().unwrap(),
         "--pose",
         "0,690,0",
+        // This view shows the layout like a drawing, y up (`image_from_ff` flips y).
+        "--handedness",
+        "mirrored",
         cal_img.to_str().unwrap(),
         "-o",
         out.to_str().unwrap(),
@@ -197,7 +200,7 @@ fn bad_input_exits_2_with_one_line() {
             "0,690,0",
             dark.to_str().unwrap(),
         ]),
-        "not enough LEDs",
+        "not identified:",
     );
     // Too few LEDs found (3 of 7 visible).
     let few = render_plate(
@@ -223,9 +226,24 @@ fn bad_input_exits_2_with_one_line() {
         &spotcal(&["planar", "calibrate", "--layout", ls, "--pose", "0,x,0", ci]),
         "--pose",
     );
+    // The view is mirrored: refused with the reason by default.
+    assert_bad_input(
+        &spotcal(&[
+            "planar",
+            "calibrate",
+            "--layout",
+            ls,
+            "--pose",
+            "0,690,0",
+            ci,
+        ]),
+        "mirrored",
+    );
     let neg = json(&spotcal(&[
         "planar",
         "calibrate",
+        "--handedness",
+        "mirrored",
         "--layout",
         ls,
         "--pose",
@@ -272,4 +290,70 @@ fn bad_input_exits_2_with_one_line() {
         ]),
         "no image could be measured",
     );
+}
+
+/// The contract's "Identification must be verified": refusals start with
+/// `not identified:` and say why; a 4-LED plate needs the camera.
+#[test]
+fn unverifiable_identifications_are_refused() {
+    let d = dir();
+    let pose = PlanarPose::new(0.0, 690.0, 0.0).unwrap();
+    // A pose from 2 LEDs is refused in measure (the other image is measured).
+    let cal = calibrate(&render_plate(&pose, &[], "cal3.png", 5));
+    let two = render_plate(
+        &PlanarPose::new(3.0, 695.0, 0.1).unwrap(),
+        &["V1", "V2", "V3", "V4", "V5"],
+        "two.png",
+        6,
+    );
+    let ok = render_plate(&PlanarPose::new(3.0, 695.0, 0.1).unwrap(), &[], "ok.png", 7);
+    let v = json(&spotcal(&[
+        "planar",
+        "measure",
+        "--calibration",
+        cal.to_str().unwrap(),
+        ok.to_str().unwrap(),
+        two.to_str().unwrap(),
+    ]));
+    assert!(v["poses"][0]["error"].is_null());
+    let e = v["poses"][1]["error"].as_str().unwrap();
+    assert!(e.starts_with("not identified:"), "{e}");
+    // A layout that does not match the image.
+    let other = d.join("other.json");
+    std::fs::write(&other, r#"{"radius": 3, "leds": [{"id": "a", "x": 0, "y": 0}, {"id": "b", "x": 52, "y": 3}, {"id": "c", "x": 8, "y": 41}, {"id": "d", "x": 47, "y": 60}, {"id": "e", "x": -33, "y": 28}, {"id": "f", "x": 71, "y": 35}]}"#).unwrap();
+    let img = render_plate(&pose, &[], "cal4.png", 8);
+    let out = spotcal(&[
+        "planar",
+        "calibrate",
+        "--handedness",
+        "mirrored",
+        "--layout",
+        other.to_str().unwrap(),
+        "--pose",
+        "0,690,0",
+        img.to_str().unwrap(),
+    ]);
+    assert_bad_input(&out, "not identified:");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.starts_with("spotcal: not identified:"), "{err}");
+    // A 4-LED plate: refused without a camera, calibrated (by its pose) with one.
+    let four = d.join("four.json");
+    std::fs::write(&four, r#"{"radius": 3, "leds": [{"id": "V1", "x": 0, "y": 0}, {"id": "V2", "x": 60, "y": 0}, {"id": "V3", "x": 0, "y": 45}, {"id": "V4", "x": 35, "y": 70}]}"#).unwrap();
+    let plate4 = render_plate(&pose, &["V5", "V6", "V7"], "four.png", 9);
+    let args = [
+        "planar",
+        "calibrate",
+        "--handedness",
+        "mirrored",
+        "--layout",
+        four.to_str().unwrap(),
+        "--pose",
+        "0,690,0",
+        plate4.to_str().unwrap(),
+    ];
+    let out = spotcal(&args);
+    assert_bad_input(&out, "not identified:");
+    // The refusal names the fix (4-LED plates with a camera: the library sweep test).
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(err.contains("intrinsics"), "{err}");
 }

@@ -89,10 +89,8 @@ pub(crate) fn candidates(
             let Some(dx_inv) = dx.try_inverse() else {
                 continue;
             };
+            // Mirrored seeds are kept: the verification rejects them, and says so.
             let lin = dp * dx_inv;
-            if !config.handedness.allows(lin.determinant().signum()) {
-                continue;
-            }
             let sv = lin.svd(false, false).singular_values;
             let (s0, s1) = (sv[0].max(sv[1]), sv[0].min(sv[1]));
             if !(s1 > 0.0 && s0 / s1 < MAX_ANISOTROPY) {

@@ -5,7 +5,10 @@ use std::path::PathBuf;
 use clap::{Subcommand, ValueEnum};
 use serde_json::json;
 use spotcal::io;
-use spotcal::planar::{CalibrationConfig, CalibrationMethod, PlanarPose, calibrate, measure};
+use spotcal::planar::identify::{Handedness, IdentifyConfig};
+use spotcal::planar::{
+    CalibrationConfig, CalibrationMethod, PlanarError, PlanarPose, calibrate, measure,
+};
 use spotcal::spots::{Detector, DetectorConfig, Polarity};
 
 use crate::Failure;
@@ -25,6 +28,17 @@ pub(crate) enum PolarityArg {
     Bright,
     /// Dark discs on a bright ground (a printed circle grid).
     Dark,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub(crate) enum HandednessArg {
+    /// The layout's coordinates, seen from the camera, run like the image's (x right, y
+    /// down, at any rotation).
+    Image,
+    /// Seen from the camera, the layout is mirrored (x right, y up).
+    Mirrored,
+    /// Either (a mirrored layout file is then not detected).
+    Any,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -65,9 +79,18 @@ pub(crate) struct CalibrateArgs {
     #[arg(long, value_enum, default_value = "contours")]
     method: MethodArg,
     /// Known intrinsics and distortion (spotcal JSON): centres and contours are
-    /// undistorted before the homography.
+    /// undistorted before the homography, and a 4-LED plate can be identified (its pose
+    /// is then fitted instead of a homography).
     #[arg(long, value_name = "FILE")]
     intrinsics: Option<PathBuf>,
+    /// How the layout appears from the camera.
+    #[arg(long, value_enum, default_value = "image")]
+    handedness: HandednessArg,
+    /// How well a homography describes the LED centres, px, when you know it better than
+    /// the spot noise says (e.g. lens distortion without --intrinsics). Default: the
+    /// noise and the redundancy decide.
+    #[arg(long, value_name = "PX")]
+    model_tolerance: Option<f64>,
     /// Also write the calibration JSON here.
     #[arg(short, long, value_name = "CALIBRATION")]
     output: Option<PathBuf>,
@@ -113,17 +136,44 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
     let spots = detector(a.polarity)?
         .detect(&frame)
         .map_err(|e| Failure::Input(format!("{}: {e}", a.image.display())))?;
+    let (w, h) = (frame.width(), frame.height());
     let method = match a.method {
         MethodArg::Contours => CalibrationMethod::Contours,
         MethodArg::CentreMl => CalibrationMethod::CentreMl,
         MethodArg::ClosedForm => CalibrationMethod::ClosedForm,
     };
-    let mut cfg = CalibrationConfig::default().method(method);
+    let handedness = match a.handedness {
+        HandednessArg::Image => Handedness::Image,
+        HandednessArg::Mirrored => Handedness::Mirrored,
+        HandednessArg::Any => Handedness::Any,
+    };
+    let mut identify = IdentifyConfig::default().handedness(handedness).frame([
+        -0.5,
+        -0.5,
+        w as f64 - 0.5,
+        h as f64 - 0.5,
+    ]);
+    if let Some(t) = a.model_tolerance {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(Failure::Input(format!(
+                "--model-tolerance: must be a positive number of pixels, got {t}"
+            )));
+        }
+        identify = identify.tolerance(t);
+    }
+    let mut cfg = CalibrationConfig::default()
+        .method(method)
+        .identify(identify);
     if let Some(p) = &a.intrinsics {
         cfg = cfg.camera(io::read_intrinsics(p)?);
     }
-    let cal = calibrate(&spots, &layout, pose, &cfg)
-        .map_err(|e| Failure::Input(format!("{}: {e}", a.image.display())))?;
+    let cal = calibrate(&spots, &layout, pose, &cfg).map_err(|e| match e {
+        // The contract's refusal: the line says `not identified:` first, then where.
+        PlanarError::Identification { reason } => {
+            Failure::Input(format!("not identified: {}: {reason}", a.image.display()))
+        }
+        e => Failure::Input(format!("{}: {e}", a.image.display())),
+    })?;
     if !layout.symmetries().is_empty() {
         eprintln!(
             "spotcal: warning: the layout is symmetric; LED ids hold only up to its symmetry"
