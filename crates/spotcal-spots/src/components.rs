@@ -25,7 +25,9 @@ pub(crate) struct Component {
 }
 
 impl Component {
-    /// Whether (x, y) belongs to the component.
+    /// Whether (x, y) belongs to the component (O(runs): tests only; the detector marks
+    /// a component's pixels in its window instead).
+    #[cfg(test)]
     pub fn contains(&self, x: usize, y: usize) -> bool {
         self.runs
             .iter()
@@ -161,16 +163,20 @@ mod tests {
 /// least `MIN_CONTRAST` of the component's flux above `base`, SExtractor's
 /// `DEBLEND_MINCONT`, so that noise bumps on a flat plateau do not count), each becomes a
 /// part: its pixels above `t`. A branch that already holds parts keeps them. The result
-/// is the parts if there are two or more, else the component itself. `value(x, y)` reads
-/// the frame. Cost: O(n log n) in the component's area.
+/// is the parts if there are two or more, else `None` (the component stays whole).
+/// `value(x, y)` reads the frame. Cost: O(n log n) in the component's area, nothing for
+/// a component too small to hold two parts.
 pub(crate) fn deblend(
     comp: &Component,
     value: &impl Fn(usize, usize) -> f64,
     base: f64,
     min_area: usize,
     min_rise: f64,
-) -> Vec<Component> {
+) -> Option<Vec<Component>> {
     const MIN_CONTRAST: f64 = 0.01;
+    if comp.area < 2 * min_area.max(1) {
+        return None;
+    }
     let (bw, bh) = (comp.x1 - comp.x0 + 1, comp.y1 - comp.y0 + 1);
     let mut px: Vec<(f64, usize)> = Vec::with_capacity(comp.area);
     let (mut peak, mut total) = (f64::NEG_INFINITY, 0.0);
@@ -182,8 +188,8 @@ pub(crate) fn deblend(
             px.push((v, (r.y - comp.y0) * bw + (x - comp.x0)));
         }
     }
-    if comp.area < 2 * min_area.max(1) || !(peak - base > 2.0 * min_rise) {
-        return vec![comp.clone()];
+    if !(peak - base > 2.0 * min_rise) {
+        return None;
     }
     px.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
     let n = px.len();
@@ -260,9 +266,9 @@ pub(crate) fn deblend(
     }
     let root = find(&mut parent, 0);
     if parts[root].len() < 2 {
-        return vec![comp.clone()];
+        return None;
     }
-    parts[root]
+    let parts = parts[root]
         .iter_mut()
         .map(|locs| {
             locs.sort_unstable();
@@ -295,7 +301,8 @@ pub(crate) fn deblend(
             c.runs = runs;
             c
         })
-        .collect()
+        .collect();
+    Some(parts)
 }
 
 #[cfg(test)]
@@ -332,10 +339,10 @@ mod deblend_tests {
         let two = |x: usize, y: usize| g(x, y, 15.0) + g(x, y, 25.0);
         let comps = threshold(&two, 5.0, w, h);
         assert_eq!(comps.len(), 1);
-        assert_eq!(deblend(&comps[0], &two, 5.0, 3, 3.0).len(), 2);
+        assert_eq!(deblend(&comps[0], &two, 5.0, 3, 3.0).map(|p| p.len()), Some(2));
         // One bump (with a flat shoulder where the second was): no split.
         let one = |x: usize, y: usize| two(x, y).min(g(x, y, 15.0) + 1.0);
         let comps = threshold(&one, 5.0, w, h);
-        assert_eq!(deblend(&comps[0], &one, 5.0, 3, 3.0).len(), 1);
+        assert_eq!(deblend(&comps[0], &one, 5.0, 3, 3.0), None);
     }
 }

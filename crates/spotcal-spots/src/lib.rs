@@ -16,6 +16,7 @@ mod detector;
 mod disc_fit;
 mod error;
 mod frame;
+mod run_index;
 mod spot;
 
 pub mod contour;

@@ -11,11 +11,21 @@ use crate::contour::iso_contours;
 use crate::disc_fit::{DiscFit, DiscStart, Samples, fit_disc};
 use crate::ellipse::{Ellipse, fit_ellipse};
 use crate::frame::{FrameView, Pixel};
+use crate::run_index::RunIndex;
 use crate::spot::{CentreMethod, Spot};
 
 /// Pixels the grown region adds around the component (Chebyshev distance), so that the
 /// blurred tail below the threshold counts too.
 const GROW: usize = 2;
+
+/// What a window pixel is: free (background or the spot's faint tail), one of the
+/// component's own pixels, or a pixel of another component (excluded from every sum).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Class {
+    Free,
+    Own,
+    Other,
+}
 
 /// The pixels around one component that its measurement reads.
 struct Window {
@@ -29,36 +39,32 @@ struct Window {
     wh: usize,
     /// Values, row-major.
     values: Vec<f64>,
-    /// Pixels of other components, excluded from every sum.
-    excluded: Vec<bool>,
+    /// Class of each pixel, row-major.
+    class: Vec<Class>,
 }
 
 impl Window {
-    /// The component's bounding box grown by `margin`, clipped to the frame, with the
-    /// pixels of every other component marked as excluded.
+    /// The component's bounding box grown by `margin`, clipped to the frame, with its own
+    /// pixels and those of every other component (found through `index`, so that the cost
+    /// is the window's, not the number of components) classified.
     fn around<T: Pixel>(
         view: &FrameView<'_, T>,
-        comps: &[Component],
+        index: &RunIndex,
+        c: &Component,
         idx: usize,
         margin: usize,
     ) -> Self {
-        let c = &comps[idx];
         let (w, h) = (view.width(), view.height());
         let (x0, y0) = (c.x0.saturating_sub(margin), c.y0.saturating_sub(margin));
         let (x1, y1) = ((c.x1 + margin).min(w - 1), (c.y1 + margin).min(h - 1));
         let (ww, wh) = (x1 - x0 + 1, y1 - y0 + 1);
-        let mut excluded = vec![false; ww * wh];
-        for (j, o) in comps.iter().enumerate() {
-            if j == idx || o.x1 < x0 || o.x0 > x1 || o.y1 < y0 || o.y0 > y1 {
-                continue;
-            }
-            for r in &o.runs {
-                if r.y < y0 || r.y > y1 {
-                    continue;
-                }
-                for x in r.x0.max(x0)..r.x1.min(x1 + 1) {
-                    excluded[(r.y - y0) * ww + (x - x0)] = true;
-                }
+        let mut class = vec![Class::Free; ww * wh];
+        index.for_each_other(idx, [x0, y0, x1, y1], |x, y| {
+            class[(y - y0) * ww + (x - x0)] = Class::Other;
+        });
+        for r in &c.runs {
+            for x in r.x0..r.x1 {
+                class[(r.y - y0) * ww + (x - x0)] = Class::Own;
             }
         }
         let mut values = Vec::with_capacity(ww * wh);
@@ -74,8 +80,14 @@ impl Window {
             ww,
             wh,
             values,
-            excluded,
+            class,
         }
+    }
+
+    /// Whether window pixel `i` belongs to another component.
+    #[inline]
+    fn excluded(&self, i: usize) -> bool {
+        self.class[i] == Class::Other
     }
 
     /// Pixel coordinates of window index `i`.
@@ -93,7 +105,7 @@ fn local_background(win: &Window, c: &Component, bg: &Background) -> f64 {
     for yy in 0..wh {
         for xx in 0..ww {
             let on_ring = yy == 0 || xx == 0 || yy + 1 == wh || xx + 1 == ww;
-            if on_ring && !win.excluded[yy * ww + xx] && !c.contains(win.x0 + xx, win.y0 + yy) {
+            if on_ring && win.class[yy * ww + xx] == Class::Free {
                 ring.push(win.values[yy * ww + xx]);
             }
         }
@@ -153,7 +165,7 @@ fn centroid<T: Pixel>(
 ) -> Option<(f64, Point2<f64>)> {
     let (mut sw, mut sx, mut sy) = (0.0, 0.0, 0.0);
     for (i, &g) in grown.iter().enumerate() {
-        if win.excluded[i] || !g {
+        if win.excluded(i) || !g {
             continue;
         }
         let d = win.values[i] - local_bg;
@@ -196,7 +208,7 @@ fn moments(win: &Window, grown: &[bool], centroid: &Point2<f64>, local_bg: f64) 
     let (mut vx, mut vy) = (0.0, 0.0);
     let (mut mxx, mut mxy, mut myy) = (0.0, 0.0, 0.0);
     for (i, &g) in grown.iter().enumerate() {
-        if g && !win.excluded[i] {
+        if g && !win.excluded(i) {
             let (x, y) = win.xy(i);
             let (dx, dy) = (x as f64 - centroid.x, y as f64 - centroid.y);
             vx += dx * dx;
@@ -242,7 +254,7 @@ fn fit_centre<T: Pixel>(win: &Window, start: &FitStart) -> Option<DiscFit> {
             let i = yy * win.ww + xx;
             let (px, py) = ((win.x0 + xx) as f64, (win.y0 + yy) as f64);
             let rho = ((px - start.centroid.x).powi(2) + (py - start.centroid.y).powi(2)).sqrt();
-            if win.excluded[i] || win.values[i] >= T::MAX || (rho - start.radius).abs() > band {
+            if win.excluded(i) || win.values[i] >= T::MAX || (rho - start.radius).abs() > band {
                 continue;
             }
             s.x.push(px);
@@ -294,13 +306,14 @@ pub(crate) fn half_level_outline(
 pub(super) fn measure<T: Pixel>(
     view: &FrameView<'_, T>,
     bg: &Background,
+    index: &RunIndex,
     comps: &[Component],
     idx: usize,
     cfg: &DetectorConfig,
 ) -> Option<Spot> {
-    let c = &comps[idx];
+    let c = comps.get(idx)?;
     let (w, h) = (view.width(), view.height());
-    let win = Window::around(view, comps, idx, cfg.margin);
+    let win = Window::around(view, index, c, idx, cfg.margin);
     let local_bg = local_background(&win, c, bg);
     let (peak, saturated) = peak_and_saturation(view, c);
     let grown = grown_region(&win, c);
@@ -355,8 +368,8 @@ pub(super) fn measure<T: Pixel>(
         let sub: Vec<f64> = win
             .values
             .iter()
-            .zip(&win.excluded)
-            .map(|(v, &e)| if e { 0.0 } else { v - background })
+            .zip(&win.class)
+            .map(|(v, &k)| if k == Class::Other { 0.0 } else { v - background })
             .collect();
         half_level_outline(
             &sub,

@@ -12,6 +12,7 @@ pub(crate) use measure::half_level_outline;
 use crate::background::Background;
 use crate::components::deblend;
 use crate::frame::{Frame, FrameView, Pixel};
+use crate::run_index::RunIndex;
 use crate::spot::Spot;
 use crate::{Result, SpotsError};
 use measure::measure;
@@ -112,21 +113,25 @@ impl Detector {
         let raw = segment(view, &bg, &thresholds);
         let value = |x: usize, y: usize| view.get(x, y);
         let mut comps = Vec::with_capacity(raw.len());
-        for c in &raw {
+        for c in raw {
             if c.area < cfg.min_area || c.area > cfg.max_area {
                 continue;
             }
-            if cfg.deblend {
-                // Start just above the component's own threshold.
-                let base = thresholds[bg.tile_index(c.x0, c.y0)];
-                comps.extend(deblend(c, &value, base, cfg.min_area, 5.0 * bg.noise));
-            } else {
-                comps.push(c.clone());
+            // Start just above the component's own threshold.
+            let base = thresholds[bg.tile_index(c.x0, c.y0)];
+            match cfg
+                .deblend
+                .then(|| deblend(&c, &value, base, cfg.min_area, 5.0 * bg.noise))
+                .flatten()
+            {
+                Some(parts) => comps.extend(parts),
+                None => comps.push(c),
             }
         }
+        let index = RunIndex::new(&comps, view.height());
         let mut spots = Vec::new();
         for i in 0..comps.len() {
-            let Some(spot) = measure(view, &bg, &comps, i, cfg) else {
+            let Some(spot) = measure(view, &bg, &index, &comps, i, cfg) else {
                 continue;
             };
             if cfg.reject_border && spot.touches_border {

@@ -1,0 +1,159 @@
+//! Which component owns which pixels, by row: the spatial index that lets each spot's
+//! measurement window find the other components inside it.
+//!
+//! A spot's measurement must leave out the pixels of its neighbours. Asking every other
+//! component whether it reaches into the window costs O(spots) per spot, O(spots^2) per
+//! frame: 262,144 one-pixel spots in a megapixel frame did not finish in ten minutes.
+//! Instead every run of every measured component goes into one table bucketed by row and
+//! sorted by `x0` within the row (runs of distinct components never overlap, so `x1` is
+//! sorted too). A window then reads, row by row, a binary search and the runs that
+//! actually cross it: O(window height x log(runs per row) + pixels marked). Building the
+//! table is a counting sort by row plus a sort within each row, O(height + runs log runs),
+//! and it holds three words per run: memory stays proportional to the runs (D11), with no
+//! label image.
+
+use crate::components::Component;
+
+/// One run `[x0, x1)` of component `comp`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Entry {
+    x0: usize,
+    x1: usize,
+    comp: usize,
+}
+
+/// The runs of a list of components, bucketed by row.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct RunIndex {
+    /// Entries of row `y` are `entries[row_start[y]..row_start[y + 1]]`.
+    row_start: Vec<usize>,
+    entries: Vec<Entry>,
+}
+
+impl RunIndex {
+    /// Index the runs of `comps` (component `i` of the slice is `comp == i`) in a frame
+    /// of `height` rows.
+    pub(crate) fn new(comps: &[Component], height: usize) -> Self {
+        let mut row_start = vec![0usize; height + 1];
+        for c in comps {
+            for r in &c.runs {
+                if r.y < height {
+                    row_start[r.y + 1] += 1;
+                }
+            }
+        }
+        for y in 0..height {
+            row_start[y + 1] += row_start[y];
+        }
+        let mut fill = row_start.clone();
+        let empty = Entry {
+            x0: 0,
+            x1: 0,
+            comp: usize::MAX,
+        };
+        let mut entries = vec![empty; row_start[height]];
+        for (comp, c) in comps.iter().enumerate() {
+            for r in &c.runs {
+                if r.y < height {
+                    entries[fill[r.y]] = Entry {
+                        x0: r.x0,
+                        x1: r.x1,
+                        comp,
+                    };
+                    fill[r.y] += 1;
+                }
+            }
+        }
+        for y in 0..height {
+            let row = &mut entries[row_start[y]..row_start[y + 1]];
+            // Components come in raster order of their first pixel, so most rows are
+            // already sorted; the check saves the sort call there.
+            if !row.is_sorted_by_key(|e| e.x0) {
+                row.sort_unstable_by_key(|e| e.x0);
+            }
+        }
+        Self { row_start, entries }
+    }
+
+    /// Call `mark(x, y)` for every pixel in the inclusive box `[x0, x1] x [y0, y1]` that
+    /// belongs to an indexed component other than `skip`.
+    pub(crate) fn for_each_other(
+        &self,
+        skip: usize,
+        [x0, y0, x1, y1]: [usize; 4],
+        mut mark: impl FnMut(usize, usize),
+    ) {
+        let rows = self.row_start.len().saturating_sub(1);
+        for y in y0..=y1.min(rows.saturating_sub(1)) {
+            let row = &self.entries[self.row_start[y]..self.row_start[y + 1]];
+            // First run that ends after x0 (runs are disjoint: x1 is sorted as x0 is).
+            let first = row.partition_point(|e| e.x1 <= x0);
+            for e in row[first..].iter().take_while(|e| e.x0 <= x1) {
+                if e.comp == skip {
+                    continue;
+                }
+                for x in e.x0.max(x0)..e.x1.min(x1 + 1) {
+                    mark(x, y);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::components::{Run, label};
+
+    fn from_mask(mask: &[&str]) -> Vec<Component> {
+        label(mask.len(), |y, out| {
+            let row = mask[y].as_bytes();
+            let mut x = 0;
+            while x < row.len() {
+                if row[x] == b'#' {
+                    let x0 = x;
+                    while x < row.len() && row[x] == b'#' {
+                        x += 1;
+                    }
+                    out.push(Run { y, x0, x1: x });
+                } else {
+                    x += 1;
+                }
+            }
+        })
+    }
+
+    /// The index marks exactly what a scan over every other component would.
+    #[test]
+    fn marks_the_same_pixels_as_a_scan_of_every_component() {
+        let comps = from_mask(&[
+            "##..#..###",
+            "#..##.#...",
+            "..#...#.##",
+            "###..#...#",
+            "....##..#.",
+        ]);
+        let index = RunIndex::new(&comps, 5);
+        for skip in 0..comps.len() {
+            for bbox in [[0, 0, 9, 4], [2, 1, 6, 3], [9, 0, 9, 4], [3, 2, 3, 2]] {
+                let mut got = Vec::new();
+                index.for_each_other(skip, bbox, |x, y| got.push((x, y)));
+                let mut want = Vec::new();
+                for (j, c) in comps.iter().enumerate() {
+                    for r in c.runs.iter().filter(|_| j != skip) {
+                        for x in r.x0..r.x1 {
+                            let inside = (bbox[0]..=bbox[2]).contains(&x)
+                                && (bbox[1]..=bbox[3]).contains(&r.y);
+                            if inside {
+                                want.push((x, r.y));
+                            }
+                        }
+                    }
+                }
+                got.sort_unstable();
+                want.sort_unstable();
+                assert_eq!(got, want, "skip {skip}, box {bbox:?}");
+            }
+        }
+    }
+}
