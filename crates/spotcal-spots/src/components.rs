@@ -339,7 +339,10 @@ mod deblend_tests {
         let two = |x: usize, y: usize| g(x, y, 15.0) + g(x, y, 25.0);
         let comps = threshold(&two, 5.0, w, h);
         assert_eq!(comps.len(), 1);
-        assert_eq!(deblend(&comps[0], &two, 5.0, 3, 3.0).map(|p| p.len()), Some(2));
+        assert_eq!(
+            deblend(&comps[0], &two, 5.0, 3, 3.0).map(|p| p.len()),
+            Some(2)
+        );
         // One bump (with a flat shoulder where the second was): no split.
         let one = |x: usize, y: usize| two(x, y).min(g(x, y, 15.0) + 1.0);
         let comps = threshold(&one, 5.0, w, h);

@@ -148,15 +148,56 @@ pub fn iso_contours(
     level: f64,
     origin: Point2<f64>,
 ) -> Vec<Contour> {
+    let mut contours = Vec::new();
+    trace_contours(
+        values,
+        width,
+        height,
+        level,
+        origin,
+        &mut ContourScratch::default(),
+        |points, closed| {
+            contours.push(Contour {
+                points: points.to_vec(),
+                closed,
+            });
+        },
+    );
+    contours
+}
+
+/// Buffers of [`trace_contours`], kept between calls so that a detector measuring many
+/// spots allocates them once, not once per spot.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct ContourScratch {
+    high: Vec<u64>,
+    cells: Vec<u16>,
+    active: Vec<usize>,
+    points: Vec<Point2<f64>>,
+}
+
+/// The work of [`iso_contours`], with its buffers in `scratch`: `sink(points, closed)`
+/// receives each contour, in the order [`iso_contours`] returns them.
+pub(crate) fn trace_contours(
+    values: &[f64],
+    width: usize,
+    height: usize,
+    level: f64,
+    origin: Point2<f64>,
+    scratch: &mut ContourScratch,
+    mut sink: impl FnMut(&[Point2<f64>], bool),
+) {
     if width < 2 || height < 2 || width.checked_mul(height) != Some(values.len()) {
-        return Vec::new();
+        return;
     }
     let nx = width - 1;
     let ny = height - 1;
 
     // Pass 1a: one bit per sample, `value >= level` (false for NaN), 64 samples a word.
     let words = width.div_ceil(64);
-    let mut high = vec![0u64; words * height];
+    let high = &mut scratch.high;
+    high.clear();
+    high.resize(words * height, 0);
     for (row, bits) in values.chunks_exact(width).zip(high.chunks_exact_mut(words)) {
         for (chunk, word) in row.chunks(64).zip(bits.iter_mut()) {
             *word = chunk
@@ -168,8 +209,11 @@ pub fn iso_contours(
 
     // Pass 1b: the configuration of the cells that have both high and low corners, found a
     // word at a time; their indices are kept, in row-major order, for the closed loops.
-    let mut cells = vec![0u16; nx * ny];
-    let mut active: Vec<usize> = Vec::new();
+    let mut cells = std::mem::take(&mut scratch.cells);
+    cells.clear();
+    cells.resize(nx * ny, 0);
+    let active = &mut scratch.active;
+    active.clear();
     for cy in 0..ny {
         let top = &high[cy * words..(cy + 1) * words];
         let bottom = &high[(cy + 1) * words..(cy + 2) * words];
@@ -212,7 +256,8 @@ pub fn iso_contours(
         }
     }
     if active.is_empty() {
-        return Vec::new();
+        scratch.cells = cells;
+        return;
     }
 
     let mut tracer = Tracer {
@@ -223,27 +268,26 @@ pub fn iso_contours(
         level,
         origin,
         cells,
-        buffer: Vec::with_capacity(active.len() + 1),
+        buffer: std::mem::take(&mut scratch.points),
     };
-    let mut contours = Vec::new();
 
     // Pass 2a: open contours start on the border, at an edge of a border cell that lies on
     // the border of the window.
     for x in 0..nx {
-        tracer.trace_from(x, 0, 0, &mut contours);
+        tracer.trace_from(x, 0, 0, &mut sink);
     }
     for y in 0..ny {
-        tracer.trace_from(nx - 1, y, 1, &mut contours);
+        tracer.trace_from(nx - 1, y, 1, &mut sink);
     }
     for x in (0..nx).rev() {
-        tracer.trace_from(x, ny - 1, 2, &mut contours);
+        tracer.trace_from(x, ny - 1, 2, &mut sink);
     }
     for y in (0..ny).rev() {
-        tracer.trace_from(0, y, 3, &mut contours);
+        tracer.trace_from(0, y, 3, &mut sink);
     }
 
     // Pass 2b: what is left forms closed loops.
-    for &c in &active {
+    for &c in scratch.active.iter() {
         // At most two segments start in a cell: the loop runs at most twice.
         loop {
             let starts = tracer.cells[c] & 0xf;
@@ -252,10 +296,11 @@ pub fn iso_contours(
             }
             // `starts < 16`, so the edge index is in 0..4.
             let k = starts.trailing_zeros() as usize;
-            tracer.trace_from(c % nx, c / nx, k, &mut contours);
+            tracer.trace_from(c % nx, c / nx, k, &mut sink);
         }
     }
-    contours
+    scratch.cells = tracer.cells;
+    scratch.points = tracer.buffer;
 }
 
 /// State of the segment walk: the samples and the cell table, whose start bits are cleared as
@@ -273,11 +318,23 @@ struct Tracer<'a> {
 
 impl Tracer<'_> {
     /// Follows the chain whose first segment starts at edge `k` of cell (`x`, `y`), if that
-    /// segment is still unused, and appends the polyline to `out`.
-    fn trace_from(&mut self, x: usize, y: usize, k: usize, out: &mut Vec<Contour>) {
-        if self.cells[y * self.nx + x] & (1 << k) == 0 {
-            return;
+    /// segment is still unused, and hands the polyline to `sink`. (Inlined: the border
+    /// scan asks this of every border cell, and most have no segment.)
+    #[inline(always)]
+    fn trace_from(
+        &mut self,
+        x: usize,
+        y: usize,
+        k: usize,
+        sink: &mut impl FnMut(&[Point2<f64>], bool),
+    ) {
+        if self.cells[y * self.nx + x] & (1 << k) != 0 {
+            self.trace(x, y, k, sink);
         }
+    }
+
+    /// [`Tracer::trace_from`] for a segment known to be unused.
+    fn trace(&mut self, x: usize, y: usize, k: usize, sink: &mut impl FnMut(&[Point2<f64>], bool)) {
         let start = (x, y, k);
         let (mut x, mut y, mut k) = start;
         let mut points = std::mem::take(&mut self.buffer);
@@ -315,10 +372,7 @@ impl Tracer<'_> {
             points.pop();
         }
         if points.len() > 1 {
-            out.push(Contour {
-                points: points.clone(),
-                closed,
-            });
+            sink(&points, closed);
         }
         self.buffer = points;
     }

@@ -29,6 +29,7 @@ type Matrix6 = SMatrix<f64, NP, NP>;
 type Vector6 = SVector<f64, NP>;
 
 /// Pixels of a window: coordinates and values in DN.
+#[derive(Debug, Default)]
 pub(crate) struct Samples {
     pub x: Vec<f64>,
     pub y: Vec<f64>,

@@ -75,25 +75,29 @@ impl RunIndex {
         Self { row_start, entries }
     }
 
-    /// Call `mark(x, y)` for every pixel in the inclusive box `[x0, x1] x [y0, y1]` that
-    /// belongs to an indexed component other than `skip`.
+    /// Call `mark(y, xa, xb)` for every run piece `[xa, xb)` in row `y` inside the
+    /// inclusive box `[x0, x1] x [y0, y1]` that belongs to an indexed component other than
+    /// `skip`.
     pub(crate) fn for_each_other(
         &self,
         skip: usize,
         [x0, y0, x1, y1]: [usize; 4],
-        mut mark: impl FnMut(usize, usize),
+        mut mark: impl FnMut(usize, usize, usize),
     ) {
         let rows = self.row_start.len().saturating_sub(1);
-        for y in y0..=y1.min(rows.saturating_sub(1)) {
-            let row = &self.entries[self.row_start[y]..self.row_start[y + 1]];
+        for (y, w) in self
+            .row_start
+            .windows(2)
+            .enumerate()
+            .take(y1.saturating_add(1).min(rows))
+            .skip(y0)
+        {
+            let row = &self.entries[w[0]..w[1]];
             // First run that ends after x0 (runs are disjoint: x1 is sorted as x0 is).
             let first = row.partition_point(|e| e.x1 <= x0);
             for e in row[first..].iter().take_while(|e| e.x0 <= x1) {
-                if e.comp == skip {
-                    continue;
-                }
-                for x in e.x0.max(x0)..e.x1.min(x1 + 1) {
-                    mark(x, y);
+                if e.comp != skip {
+                    mark(y, e.x0.max(x0), e.x1.min(x1 + 1));
                 }
             }
         }
@@ -137,7 +141,7 @@ mod tests {
         for skip in 0..comps.len() {
             for bbox in [[0, 0, 9, 4], [2, 1, 6, 3], [9, 0, 9, 4], [3, 2, 3, 2]] {
                 let mut got = Vec::new();
-                index.for_each_other(skip, bbox, |x, y| got.push((x, y)));
+                index.for_each_other(skip, bbox, |y, xa, xb| got.extend((xa..xb).map(|x| (x, y))));
                 let mut want = Vec::new();
                 for (j, c) in comps.iter().enumerate() {
                     for r in c.runs.iter().filter(|_| j != skip) {

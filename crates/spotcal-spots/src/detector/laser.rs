@@ -125,6 +125,7 @@ pub(super) fn detect<T: Pixel>(
             wh,
             0.5 * amplitude,
             Point2::new(x0 as f64, y0 as f64),
+            &mut super::Outline::default(),
         )
     } else {
         (Vec::new(), None)

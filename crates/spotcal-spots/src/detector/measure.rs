@@ -7,7 +7,7 @@ use nalgebra::Point2;
 use super::config::{CentreChoice, DetectorConfig};
 use crate::background::{Background, median};
 use crate::components::Component;
-use crate::contour::iso_contours;
+use crate::contour::{ContourScratch, trace_contours};
 use crate::disc_fit::{DiscFit, DiscStart, Samples, fit_disc};
 use crate::ellipse::{Ellipse, fit_ellipse};
 use crate::frame::{FrameView, Pixel};
@@ -27,8 +27,22 @@ enum Class {
     Other,
 }
 
+/// Buffers the measurement of one spot fills, kept from one spot to the next: with
+/// hundreds of thousands of tiny spots in a frame, allocating them per spot cost more
+/// than the measurement itself.
+#[derive(Debug, Default)]
+pub(super) struct Scratch {
+    values: Vec<f64>,
+    class: Vec<Class>,
+    grown: Vec<bool>,
+    ring: Vec<f64>,
+    samples: Samples,
+    sub: Vec<f64>,
+    outline: Outline,
+}
+
 /// The pixels around one component that its measurement reads.
-struct Window {
+struct Window<'a> {
     /// Inclusive pixel bounds.
     x0: usize,
     y0: usize,
@@ -38,36 +52,39 @@ struct Window {
     ww: usize,
     wh: usize,
     /// Values, row-major.
-    values: Vec<f64>,
+    values: &'a [f64],
     /// Class of each pixel, row-major.
-    class: Vec<Class>,
+    class: &'a [Class],
 }
 
-impl Window {
+impl<'a> Window<'a> {
     /// The component's bounding box grown by `margin`, clipped to the frame, with its own
     /// pixels and those of every other component (found through `index`, so that the cost
-    /// is the window's, not the number of components) classified.
+    /// is the window's, not the number of components) classified. The values and classes
+    /// are written into `values` and `class`.
     fn around<T: Pixel>(
         view: &FrameView<'_, T>,
         index: &RunIndex,
-        c: &Component,
-        idx: usize,
+        (c, idx): (&Component, usize),
         margin: usize,
+        values: &'a mut Vec<f64>,
+        class: &'a mut Vec<Class>,
     ) -> Self {
         let (w, h) = (view.width(), view.height());
         let (x0, y0) = (c.x0.saturating_sub(margin), c.y0.saturating_sub(margin));
         let (x1, y1) = ((c.x1 + margin).min(w - 1), (c.y1 + margin).min(h - 1));
         let (ww, wh) = (x1 - x0 + 1, y1 - y0 + 1);
-        let mut class = vec![Class::Free; ww * wh];
-        index.for_each_other(idx, [x0, y0, x1, y1], |x, y| {
-            class[(y - y0) * ww + (x - x0)] = Class::Other;
+        class.clear();
+        class.resize(ww * wh, Class::Free);
+        index.for_each_other(idx, [x0, y0, x1, y1], |y, xa, xb| {
+            let row = (y - y0) * ww;
+            class[row + xa - x0..row + xb - x0].fill(Class::Other);
         });
         for r in &c.runs {
-            for x in r.x0..r.x1 {
-                class[(r.y - y0) * ww + (x - x0)] = Class::Own;
-            }
+            let row = (r.y - y0) * ww;
+            class[row + r.x0 - x0..row + r.x1 - x0].fill(Class::Own);
         }
-        let mut values = Vec::with_capacity(ww * wh);
+        values.clear();
         for y in y0..=y1 {
             let row = view.row(y);
             values.extend(row[x0..=x1].iter().map(|&v| Into::<f64>::into(v)));
@@ -89,29 +106,31 @@ impl Window {
     fn excluded(&self, i: usize) -> bool {
         self.class[i] == Class::Other
     }
-
-    /// Pixel coordinates of window index `i`.
-    fn xy(&self, i: usize) -> (usize, usize) {
-        (self.x0 + i % self.ww, self.y0 + i / self.ww)
-    }
 }
 
 /// Local background: the median of the window's outer ring (without other components
 /// and the component itself), or the tile background when fewer than 4 ring pixels
-/// remain.
-fn local_background(win: &Window, c: &Component, bg: &Background) -> f64 {
+/// remain. Only the ring is visited (the median does not depend on the order).
+fn local_background(win: &Window, c: &Component, bg: &Background, ring: &mut Vec<f64>) -> f64 {
     let (ww, wh) = (win.ww, win.wh);
-    let mut ring = Vec::with_capacity(2 * (ww + wh));
+    ring.clear();
+    let mut visit = |i: usize| {
+        if win.class[i] == Class::Free {
+            ring.push(win.values[i]);
+        }
+    };
     for yy in 0..wh {
-        for xx in 0..ww {
-            let on_ring = yy == 0 || xx == 0 || yy + 1 == wh || xx + 1 == ww;
-            if on_ring && win.class[yy * ww + xx] == Class::Free {
-                ring.push(win.values[yy * ww + xx]);
+        if yy == 0 || yy + 1 == wh {
+            (0..ww).for_each(|xx| visit(yy * ww + xx));
+        } else {
+            visit(yy * ww);
+            if ww > 1 {
+                visit(yy * ww + ww - 1);
             }
         }
     }
     if ring.len() >= 4 {
-        median(&mut ring)
+        median(ring)
     } else {
         bg.at((c.x0 + c.x1) as f64 / 2.0, (c.y0 + c.y1) as f64 / 2.0)
     }
@@ -131,25 +150,61 @@ fn peak_and_saturation<T: Pixel>(view: &FrameView<'_, T>, c: &Component) -> (f64
     (peak, saturated)
 }
 
-/// The component dilated by [`GROW`] px (Chebyshev) within the window.
-fn grown_region(win: &Window, c: &Component) -> Vec<bool> {
-    let mut grown = vec![false; win.ww * win.wh];
-    for r in &c.runs {
-        let (gy0, gy1) = (
-            r.y.saturating_sub(GROW).max(win.y0),
-            (r.y + GROW).min(win.y1),
+/// The component dilated by [`GROW`] px (Chebyshev) within the window, as a mask over
+/// its own box (the component's box grown by [`GROW`] and clipped to the window), so that
+/// the sums over it visit that box only.
+struct Grown<'a> {
+    /// Offset of the box in the window, and its width and height.
+    ox: usize,
+    oy: usize,
+    gw: usize,
+    gh: usize,
+    mask: &'a [bool],
+}
+
+impl<'a> Grown<'a> {
+    fn new(win: &Window, c: &Component, mask: &'a mut Vec<bool>) -> Self {
+        let (bx0, by0) = (
+            c.x0.saturating_sub(GROW).max(win.x0),
+            c.y0.saturating_sub(GROW).max(win.y0),
         );
-        let (gx0, gx1) = (
-            r.x0.saturating_sub(GROW).max(win.x0),
-            (r.x1 - 1 + GROW).min(win.x1),
-        );
-        for gy in gy0..=gy1 {
-            for gx in gx0..=gx1 {
-                grown[(gy - win.y0) * win.ww + (gx - win.x0)] = true;
+        let (bx1, by1) = ((c.x1 + GROW).min(win.x1), (c.y1 + GROW).min(win.y1));
+        let (gw, gh) = (bx1 - bx0 + 1, by1 - by0 + 1);
+        mask.clear();
+        mask.resize(gw * gh, false);
+        for r in &c.runs {
+            let (gy0, gy1) = (r.y.saturating_sub(GROW).max(by0), (r.y + GROW).min(by1));
+            let (gx0, gx1) = (
+                r.x0.saturating_sub(GROW).max(bx0),
+                (r.x1 - 1 + GROW).min(bx1),
+            );
+            for gy in gy0..=gy1 {
+                mask[(gy - by0) * gw + (gx0 - bx0)..=(gy - by0) * gw + (gx1 - bx0)].fill(true);
+            }
+        }
+        Self {
+            ox: bx0 - win.x0,
+            oy: by0 - win.y0,
+            gw,
+            gh,
+            mask,
+        }
+    }
+
+    /// Call `f(x, y, window index)` for the grown pixels that are not excluded, in raster
+    /// order (the order of the sums is part of the result: keep it).
+    #[inline]
+    fn for_each(&self, win: &Window, mut f: impl FnMut(usize, usize, usize)) {
+        for gy in 0..self.gh {
+            let (wy, row) = (self.oy + gy, &self.mask[gy * self.gw..(gy + 1) * self.gw]);
+            for (gx, _) in row.iter().enumerate().filter(|(_, g)| **g) {
+                let i = wy * win.ww + self.ox + gx;
+                if !win.excluded(i) {
+                    f(win.x0 + self.ox + gx, win.y0 + wy, i);
+                }
             }
         }
     }
-    grown
 }
 
 /// Centroid and flux over the grown region, background-subtracted and unclipped (so
@@ -160,20 +215,16 @@ fn centroid<T: Pixel>(
     view: &FrameView<'_, T>,
     win: &Window,
     c: &Component,
-    grown: &[bool],
+    grown: &Grown,
     local_bg: f64,
 ) -> Option<(f64, Point2<f64>)> {
     let (mut sw, mut sx, mut sy) = (0.0, 0.0, 0.0);
-    for (i, &g) in grown.iter().enumerate() {
-        if win.excluded(i) || !g {
-            continue;
-        }
+    grown.for_each(win, |x, y, i| {
         let d = win.values[i] - local_bg;
-        let (x, y) = win.xy(i);
         sw += d;
         sx += d * x as f64;
         sy += d * y as f64;
-    }
+    });
     let inside = |p: &Point2<f64>| {
         p.x >= c.x0 as f64 && p.x <= c.x1 as f64 && p.y >= c.y0 as f64 && p.y <= c.y1 as f64
     };
@@ -204,21 +255,18 @@ struct Moments {
     elliptical: bool,
 }
 
-fn moments(win: &Window, grown: &[bool], centroid: &Point2<f64>, local_bg: f64) -> Moments {
+fn moments(win: &Window, grown: &Grown, centroid: &Point2<f64>, local_bg: f64) -> Moments {
     let (mut vx, mut vy) = (0.0, 0.0);
     let (mut mxx, mut mxy, mut myy) = (0.0, 0.0, 0.0);
-    for (i, &g) in grown.iter().enumerate() {
-        if g && !win.excluded(i) {
-            let (x, y) = win.xy(i);
-            let (dx, dy) = (x as f64 - centroid.x, y as f64 - centroid.y);
-            vx += dx * dx;
-            vy += dy * dy;
-            let d = win.values[i] - local_bg;
-            mxx += d * dx * dx;
-            mxy += d * dx * dy;
-            myy += d * dy * dy;
-        }
-    }
+    grown.for_each(win, |x, y, i| {
+        let (dx, dy) = (x as f64 - centroid.x, y as f64 - centroid.y);
+        vx += dx * dx;
+        vy += dy * dy;
+        let d = win.values[i] - local_bg;
+        mxx += d * dx * dx;
+        mxy += d * dx * dy;
+        myy += d * dy * dy;
+    });
     let (tr, det) = (mxx + myy, mxx * myy - mxy * mxy);
     let disc = (0.25 * tr * tr - det).max(0.0).sqrt();
     let (l1, l2) = (0.5 * tr + disc, 0.5 * tr - disc);
@@ -242,13 +290,11 @@ struct FitStart {
 /// The blurred-disc fit on the edge band (+-2 px about the starting radius: it holds the
 /// blurred edge, 2.4 sigma for the usual 0.8-1 px edge width, and the plateau and
 /// background pixels that fix the amplitude and background), kept only if plausible.
-fn fit_centre<T: Pixel>(win: &Window, start: &FitStart) -> Option<DiscFit> {
+fn fit_centre<T: Pixel>(win: &Window, start: &FitStart, s: &mut Samples) -> Option<DiscFit> {
     let band = 2.0;
-    let mut s = Samples {
-        x: Vec::new(),
-        y: Vec::new(),
-        v: Vec::new(),
-    };
+    s.x.clear();
+    s.y.clear();
+    s.v.clear();
     for yy in 0..win.wh {
         for xx in 0..win.ww {
             let i = yy * win.ww + xx;
@@ -270,7 +316,7 @@ fn fit_centre<T: Pixel>(win: &Window, start: &FitStart) -> Option<DiscFit> {
             && f.amplitude < 20.0 * a0.max(start.noise)
     };
     fit_disc(
-        &s,
+        s,
         DiscStart {
             centre: start.centroid,
             radius: r0,
@@ -284,39 +330,72 @@ fn fit_centre<T: Pixel>(win: &Window, start: &FitStart) -> Option<DiscFit> {
     .filter(plausible)
 }
 
+/// Buffers of [`half_level_outline`]: the contour tracer's, and the best contour so far.
+#[derive(Debug, Default)]
+pub(crate) struct Outline {
+    contours: ContourScratch,
+    best: Vec<Point2<f64>>,
+}
+
 /// The spot's outline: the longest closed iso-contour of the background-subtracted
-/// window at `level` (else the longest open one), with the ellipse fitted to it.
+/// window at `level` (else the longest open one; the last of equals, in the order of
+/// [`crate::contour::iso_contours`]), with the ellipse fitted to it.
 pub(crate) fn half_level_outline(
     values: &[f64],
     width: usize,
     height: usize,
     level: f64,
     origin: Point2<f64>,
+    scratch: &mut Outline,
 ) -> (Vec<Point2<f64>>, Option<Ellipse>) {
-    let best = iso_contours(values, width, height, level, origin)
-        .into_iter()
-        .max_by_key(|k| (k.closed, k.points.len()))
-        .map(|k| k.points)
-        .unwrap_or_default();
-    let ellipse = fit_ellipse(&best).ok();
-    (best, ellipse)
+    let Outline { contours, best } = scratch;
+    best.clear();
+    let mut best_key = None;
+    trace_contours(
+        values,
+        width,
+        height,
+        level,
+        origin,
+        contours,
+        |points, closed| {
+            let key = Some((closed, points.len()));
+            if key >= best_key {
+                best_key = key;
+                best.clear();
+                best.extend_from_slice(points);
+            }
+        },
+    );
+    let ellipse = fit_ellipse(best).ok();
+    (best.clone(), ellipse)
 }
 
-/// Measure component `idx`: centroid, optional disc fit, contour, ellipse.
+/// Measure component `idx`: centroid, optional disc fit, contour, ellipse. The buffers
+/// in `scratch` are reused; what they held before does not matter.
 pub(super) fn measure<T: Pixel>(
     view: &FrameView<'_, T>,
     bg: &Background,
     index: &RunIndex,
-    comps: &[Component],
-    idx: usize,
+    (comps, idx): (&[Component], usize),
     cfg: &DetectorConfig,
+    scratch: &mut Scratch,
 ) -> Option<Spot> {
     let c = comps.get(idx)?;
+    let Scratch {
+        values,
+        class,
+        grown,
+        ring,
+        samples,
+        sub,
+        outline,
+    } = scratch;
     let (w, h) = (view.width(), view.height());
-    let win = Window::around(view, index, c, idx, cfg.margin);
-    let local_bg = local_background(&win, c, bg);
+    let win = Window::around(view, index, (c, idx), cfg.margin, values, class);
+    let local_bg = local_background(&win, c, bg, ring);
     let (peak, saturated) = peak_and_saturation(view, c);
-    let grown = grown_region(&win, c);
+    let grown = Grown::new(&win, c, grown);
     let (sw, centroid) = centroid(view, &win, c, &grown, local_bg)?;
     let m = moments(&win, &grown, &centroid, local_bg);
     let centroid_std = [bg.noise * m.vx.sqrt() / sw, bg.noise * m.vy.sqrt() / sw];
@@ -340,6 +419,7 @@ pub(super) fn measure<T: Pixel>(
                 noise: bg.noise,
                 elliptical: m.elliptical,
             },
+            samples,
         )
     } else {
         None
@@ -365,18 +445,21 @@ pub(super) fn measure<T: Pixel>(
     let background = fit.as_ref().map_or(local_bg, |f| f.background);
     let (contour, ellipse) = if cfg.contours {
         let level = 0.5 * amplitude;
-        let sub: Vec<f64> = win
-            .values
-            .iter()
-            .zip(&win.class)
-            .map(|(v, &k)| if k == Class::Other { 0.0 } else { v - background })
-            .collect();
+        sub.clear();
+        sub.extend(win.values.iter().zip(win.class).map(|(v, &k)| {
+            if k == Class::Other {
+                0.0
+            } else {
+                v - background
+            }
+        }));
         half_level_outline(
-            &sub,
+            sub,
             win.ww,
             win.wh,
             level,
             Point2::new(win.x0 as f64, win.y0 as f64),
+            outline,
         )
     } else {
         (Vec::new(), None)

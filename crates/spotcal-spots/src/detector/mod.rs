@@ -7,7 +7,7 @@ mod measure;
 mod segment;
 
 pub use config::{CentreChoice, DetectorConfig, LaserConfig, Polarity, Threshold};
-pub(crate) use measure::half_level_outline;
+pub(crate) use measure::{Outline, half_level_outline};
 
 use crate::background::Background;
 use crate::components::deblend;
@@ -15,7 +15,7 @@ use crate::frame::{Frame, FrameView, Pixel};
 use crate::run_index::RunIndex;
 use crate::spot::Spot;
 use crate::{Result, SpotsError};
-use measure::measure;
+use measure::{Scratch, measure};
 use segment::{otsu, segment};
 
 /// A configured spot detector. Corresponds roughly to OpenCV's `SimpleBlobDetector`
@@ -129,9 +129,10 @@ impl Detector {
             }
         }
         let index = RunIndex::new(&comps, view.height());
+        let mut scratch = Scratch::default();
         let mut spots = Vec::new();
         for i in 0..comps.len() {
-            let Some(spot) = measure(view, &bg, &index, &comps, i, cfg) else {
+            let Some(spot) = measure(view, &bg, &index, (&comps, i), cfg, &mut scratch) else {
                 continue;
             };
             if cfg.reject_border && spot.touches_border {
