@@ -7,6 +7,7 @@
 //! differences of horizontally adjacent pixels on the same grid, which is insensitive to
 //! both the spots and smooth background structure (SExtractor's approach, simplified).
 
+use crate::crowded::{Grid, uncrowd};
 use crate::frame::{FrameView, Pixel};
 
 /// A tiled background level and a global noise level, in DN.
@@ -117,13 +118,22 @@ impl Background {
             }
             (ss / (2 * k.max(1)) as f64).sqrt()
         };
+        let noise = noise.max(1.0 / 12f64.sqrt());
+        // Spots that crowd a tile or are larger than one: see `crowded`.
+        let grid = Grid {
+            tile,
+            step,
+            cols,
+            rows,
+        };
+        uncrowd(img, &grid, &mut levels, &mut spread, noise);
         Self {
             tile,
             cols,
             rows,
             levels,
             spread,
-            noise: noise.max(1.0 / 12f64.sqrt()),
+            noise,
         }
     }
 

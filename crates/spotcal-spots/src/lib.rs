@@ -12,6 +12,7 @@
 
 mod background;
 mod components;
+mod crowded;
 mod detector;
 mod disc_fit;
 mod error;

@@ -99,8 +99,10 @@ pub struct DetectorConfig {
     pub min_contrast: f64,
     /// Drop spots that touch the border (they are flagged either way). Default false.
     pub reject_border: bool,
-    /// Background tile side, px. Default 64.
-    pub tile: usize,
+    /// Background tile side, px. Default `None`: 64 px for bright spots, 32 px for dark
+    /// discs ([`Polarity::Dark`]: printed grids photographed close up, whose lighting
+    /// changes within a few disc pitches; see `docs/decisions.md`, D32).
+    pub tile: Option<usize>,
     /// Pixels added around each spot's bounding box for its measurement. Default 4.
     pub margin: usize,
     /// Centre estimator. Default `Auto`.
@@ -124,7 +126,7 @@ impl Default for DetectorConfig {
             min_axis_ratio: 0.0,
             min_contrast: 0.0,
             reject_border: false,
-            tile: 64,
+            tile: None,
             margin: 4,
             centre: CentreChoice::Auto,
             contours: true,
@@ -172,8 +174,16 @@ impl DetectorConfig {
     }
     /// Set the background tile side, px.
     pub fn tile(mut self, t: usize) -> Self {
-        self.tile = t;
+        self.tile = Some(t);
         self
+    }
+    /// The background tile side in effect, px: [`DetectorConfig::tile`] if set, else by
+    /// polarity (64 bright, 32 dark).
+    pub fn tile_side(&self) -> usize {
+        self.tile.unwrap_or(match self.polarity {
+            Polarity::Bright => 64,
+            Polarity::Dark => 32,
+        })
     }
     /// Set the measurement margin, px.
     pub fn margin(mut self, m: usize) -> Self {
@@ -233,8 +243,10 @@ impl DetectorConfig {
                 format!("must be >= 0, got {}", self.min_contrast),
             );
         }
-        if self.tile < 8 {
-            return bad("tile", format!("must be at least 8 px, got {}", self.tile));
+        if let Some(t) = self.tile
+            && t < 8
+        {
+            return bad("tile", format!("must be at least 8 px, got {t}"));
         }
         if let Some(l) = self.laser {
             if !(l.smoothing_sigma.is_finite() && (0.0..=50.0).contains(&l.smoothing_sigma)) {

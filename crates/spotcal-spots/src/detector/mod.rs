@@ -95,7 +95,7 @@ impl Detector {
 
     fn detect_bright<T: Pixel>(&self, view: &FrameView<'_, T>) -> Result<Vec<Spot>> {
         let cfg = &self.config;
-        let tile = cfg.tile.min(view.width().max(view.height())).max(8);
+        let tile = cfg.tile_side().min(view.width().max(view.height())).max(8);
         let bg = Background::estimate(view, tile, (tile / 8).max(1));
         if let Some(laser) = cfg.laser {
             return Ok(laser::detect(view, &bg, cfg, &laser).into_iter().collect());
