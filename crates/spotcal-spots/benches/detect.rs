@@ -6,6 +6,12 @@
 //! (one pass comparing every pixel to a constant, the floor of any detector) and
 //! `detect/imageproc_ccl` (`imageproc::region_labelling::connected_components`, 8-connected,
 //! on the pre-thresholded frame: labelling alone, no measurement).
+//!
+//! `detect/isolated_262k`: 1024 x 1024, 262,144 one-pixel spots (200 DN on 10 DN, at the
+//! odd rows and columns: a lattice every other pixel), `min_area(1)`: the spot count at
+//! which each spot's measurement must cost its window and nothing more. The same frames
+//! as PNG for the OpenCV baseline: `cargo run --release -p spotcal-spots --example
+//! bench_frames -- DIR`, then `tools/opencv_baseline/detect_baseline.py bench DIR`.
 
 // Benchmarks may panic on a broken invariant: that is a failure report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -15,36 +21,13 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use image::{GrayImage, Luma};
 use imageproc::region_labelling::{Connectivity, connected_components};
-use nalgebra::Point2;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use spotcal_render::{Disc, SpotScene, render};
 use spotcal_spots::{Detector, DetectorConfig, FrameView};
 
+#[path = "../examples/frames/mod.rs"]
+mod frames;
+
 fn frame() -> Vec<u8> {
-    let leds = [
-        (200.3, 150.7, 6.0),
-        (420.8, 180.2, 5.0),
-        (610.5, 140.9, 7.0),
-        (300.1, 400.4, 4.0),
-        (520.6, 420.3, 8.0),
-        (760.2, 380.8, 6.5),
-        (880.9, 600.1, 5.5),
-    ];
-    let mut scene = SpotScene::new(1024, 768);
-    for (x, y, r) in leds {
-        scene = scene.disc(Disc {
-            centre: Point2::new(x, y),
-            radius: r,
-            amplitude: 208.0,
-        });
-    }
-    let mut rng = ChaCha8Rng::seed_from_u64(1);
-    render(&scene, &mut rng)
-        .expect("valid scene")
-        .iter()
-        .map(|&v| v as u8)
-        .collect()
+    frames::leds_1024x768()
 }
 
 fn bench(c: &mut Criterion) {
@@ -74,6 +57,18 @@ fn bench(c: &mut Criterion) {
         let d = Detector::new(cfg).expect("valid");
         g.bench_function(name, |b| b.iter(|| d.detect_view(black_box(&view))));
     }
+    let lattice = frames::lattice_1024();
+    let lattice_view = FrameView::new(&lattice, 1024, 1024).expect("sized");
+    let d = Detector::new(DetectorConfig::default().min_area(1)).expect("valid");
+    assert_eq!(
+        d.detect_view(&lattice_view).expect("detects").len(),
+        262_144
+    );
+    g.sample_size(10);
+    g.bench_function("isolated_262k", |b| {
+        b.iter(|| d.detect_view(black_box(&lattice_view)))
+    });
+    g.sample_size(100);
     g.bench_function("background", |b| {
         b.iter(|| spotcal_spots::Background::estimate(black_box(&view), 64, 8))
     });

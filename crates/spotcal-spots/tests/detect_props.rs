@@ -92,6 +92,45 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// A spot's measurement reads its own window only (the run index, not a scan of every
+    /// component): adding far-away spots anywhere else changes nothing about it but the
+    /// reported standard deviation, which scales with the frame's one noise figure.
+    #[test]
+    fn a_spot_does_not_depend_on_far_away_spots(
+        cx in 20.0..28.0f64, cy in 20.0..28.0f64, seed in any::<u64>(), extra in 1usize..40,
+    ) {
+        let disc = Disc { centre: Point2::new(cx, cy), radius: 4.0, amplitude: 200.0 };
+        let alone = SpotScene::new(160, 120).noise_sigma(0.0).disc(disc);
+        let mut crowded = alone.clone();
+        let mut s = seed | 1;
+        for _ in 0..extra {
+            s ^= s << 13; s ^= s >> 7; s ^= s << 17;
+            // Beyond x = 64: more than the window margin and the grown region away.
+            let (x, y) = (70.0 + (s % 80) as f64, 6.0 + ((s >> 20) % 108) as f64);
+            crowded = crowded.disc(Disc { centre: Point2::new(x, y), radius: 1.5, amplitude: 150.0 });
+        }
+        let find = |scene: &SpotScene| {
+            let px: Vec<u8> = render(scene, &mut ChaCha8Rng::seed_from_u64(7)).unwrap().iter().map(|&v| v as u8).collect();
+            // A fixed threshold: the background estimate itself sees the whole frame.
+            Detector::new(DetectorConfig::default().threshold(spotcal_spots::Threshold::Value(60.0)))
+                .unwrap()
+                .detect_view(&FrameView::new(&px, 160, 120).unwrap())
+                .unwrap()
+                .into_iter()
+                .find(|s| s.bbox[2] < 40)
+                .map(|mut s| {
+                    // The one frame-wide figure: the noise behind the reported std.
+                    s.centre_std = None;
+                    s
+                })
+        };
+        prop_assert_eq!(find(&alone), find(&crowded));
+    }
+}
+
 #[test]
 fn truncated_and_non_image_files_are_errors() {
     let scene = SpotScene::new(32, 32).disc(Disc {
