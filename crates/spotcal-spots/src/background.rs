@@ -6,6 +6,8 @@
 //! followed tile by tile. The noise is one global figure: `1.4826 MAD / sqrt(2)` of the
 //! differences of horizontally adjacent pixels on the same grid, which is insensitive to
 //! both the spots and smooth background structure (SExtractor's approach, simplified).
+//! Tiles that spots crowd, or that lie inside a spot larger than a tile, are estimated
+//! again without the spots' samples (`crate::crowded`, D32).
 
 use crate::crowded::{Grid, uncrowd};
 use crate::frame::{FrameView, Pixel};
