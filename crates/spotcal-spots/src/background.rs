@@ -6,7 +6,10 @@
 //! followed tile by tile. The noise is one global figure: `1.4826 MAD / sqrt(2)` of the
 //! differences of horizontally adjacent pixels on the same grid, which is insensitive to
 //! both the spots and smooth background structure (SExtractor's approach, simplified).
+//! Tiles that spots crowd, or that lie inside a spot larger than a tile, are estimated
+//! again without the spots' samples (`crate::crowded`, D32).
 
+use crate::crowded::{Grid, uncrowd};
 use crate::frame::{FrameView, Pixel};
 
 /// A tiled background level and a global noise level, in DN.
@@ -117,13 +120,22 @@ impl Background {
             }
             (ss / (2 * k.max(1)) as f64).sqrt()
         };
+        let noise = noise.max(1.0 / 12f64.sqrt());
+        // Spots that crowd a tile or are larger than one: see `crowded`.
+        let grid = Grid {
+            tile,
+            step,
+            cols,
+            rows,
+        };
+        uncrowd(img, &grid, &mut levels, &mut spread, noise);
         Self {
             tile,
             cols,
             rows,
             levels,
             spread,
-            noise: noise.max(1.0 / 12f64.sqrt()),
+            noise,
         }
     }
 

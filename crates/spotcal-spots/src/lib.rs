@@ -12,10 +12,12 @@
 
 mod background;
 mod components;
+mod crowded;
 mod detector;
 mod disc_fit;
 mod error;
 mod frame;
+mod run_index;
 mod spot;
 
 pub mod contour;
