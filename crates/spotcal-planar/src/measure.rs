@@ -74,7 +74,10 @@ pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Resul
             }
             let mut o = Observation::from_spot(s, f.position, fallback_std_px);
             o.sigma = var.sqrt();
-            o.radius = Some(s.radius * f.jq.determinant().abs().sqrt());
+            let scale = f.jq.determinant().abs().sqrt();
+            o.radius = Some(s.radius * scale);
+            // The outline's shape in FF is not needed: the plane's discs are circles.
+            o.ellipse = None;
             o
         })
         .collect();

@@ -28,14 +28,11 @@ fn visp_circle_grid_homography_residuals() {
             return;
         };
         let frame = Frame::decode(&std::fs::read(&path).unwrap()).unwrap();
-        let spots = Detector::new(
-            DetectorConfig::default()
-                .polarity(Polarity::Dark)
-                .min_area(100),
-        )
-        .unwrap()
-        .detect(&frame)
-        .unwrap();
+        // What a user runs: dark polarity, defaults otherwise (dirt specks included).
+        let spots = Detector::new(DetectorConfig::default().polarity(Polarity::Dark))
+            .unwrap()
+            .detect(&frame)
+            .unwrap();
         let centres: Vec<Point2<f64>> = spots.iter().map(|s| s.centre).collect();
         let obs: Vec<Observation> = spots
             .iter()
@@ -68,12 +65,22 @@ fn visp_circle_grid_homography_residuals() {
             ml.rms_px,
             rms_mm
         );
-        // OpenCV's findCirclesGrid centres leave 0.24-0.35 px (README cross-check).
-        assert!(ml.rms_px < 0.6, "circles-0{k}: {} px", ml.rms_px);
-        assert!(
-            id.matches.len() >= 28,
+        // The anchor: OpenCV 5.1 findCirclesGrid finds all 36, and a homography from the
+        // grid to its centres leaves these RMS (tools/opencv_baseline/detect_baseline.py
+        // circles; the same with spotcal's ML homography on OpenCV's centres). The
+        // residual is mostly lens distortion (k1 = 0.03), so centres a few hundredths of a
+        // pixel apart fit it 1 % better or worse: 2 % is allowed.
+        let opencv = [0.2368, 0.3394, 0.2573, 0.3485, 0.3084][k - 1];
+        assert_eq!(
+            id.matches.len(),
+            36,
             "circles-0{k}: {} identified",
             id.matches.len()
+        );
+        assert!(
+            ml.rms_px <= 1.02 * opencv,
+            "circles-0{k}: {} px against OpenCV's {opencv} px",
+            ml.rms_px
         );
     }
 }
@@ -168,4 +175,60 @@ fn mean(p: &[Point2<f64>]) -> Point2<f64> {
             .fold(nalgebra::Vector2::zeros(), |a, q| a + q.coords)
             / p.len() as f64,
     )
+}
+
+/// The ukatc precision dot grid (0.5 mm pitch): 1260 complete interior dots, 45 x 28
+/// (README cross-check), identified through the lattice.
+#[test]
+fn ukatc_dot_grid_is_identified() {
+    let Some(dir) = realdata("ukatc-dotgrid") else {
+        return;
+    };
+    let Some(path) = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("bmp")))
+    else {
+        return;
+    };
+    let frame = Frame::decode(&std::fs::read(&path).unwrap()).unwrap();
+    let spots = Detector::new(
+        DetectorConfig::default()
+            .polarity(Polarity::Dark)
+            .reject_border(true),
+    )
+    .unwrap()
+    .detect(&frame)
+    .unwrap();
+    let obs: Vec<Observation> = spots
+        .iter()
+        .map(|s| Observation::from_spot(s, s.centre, 0.05))
+        .collect();
+    let leds = (0..45 * 28)
+        .map(|i| Led {
+            id: format!("d{}_{}", i / 45, i % 45),
+            position: Point2::new(0.5 * (i % 45) as f64, 0.5 * (i / 45) as f64),
+        })
+        .collect();
+    let layout = LedLayout::new(0.1, leds).unwrap();
+    let t = std::time::Instant::now();
+    let id = identify::in_image(
+        &obs,
+        &layout,
+        &IdentifyConfig::default().handedness(Handedness::Any),
+    );
+    let elapsed = t.elapsed();
+    let id = match id {
+        Ok(id) => id,
+        Err(e) => panic!("{} spots: {e}", spots.len()),
+    };
+    eprintln!(
+        "ukatc: {} spots, {} of 1260 dots identified, RMS {:.3} px, variance factor {:.1}, {elapsed:?}",
+        spots.len(),
+        id.matches.len(),
+        id.rms,
+        id.variance_factor
+    );
+    assert!(id.matches.len() >= 1250, "{}", id.matches.len());
+    assert!(id.rms < 0.3, "{}", id.rms);
 }

@@ -28,6 +28,8 @@ use super::{Match, Observation};
 pub(crate) const MIN_POINTS: usize = 12;
 /// Candidate (matrix, offset) pairs handed to the verification.
 const CANDIDATES: usize = 12;
+/// Cells a grown spot lattice may extend beyond the layout's box (stray cells).
+const SLACK: i64 = 3;
 /// A cell is taken if a spot lies within this fraction of the local spacing.
 const CAPTURE: f64 = 0.33;
 
@@ -198,7 +200,10 @@ fn predict(
 
 /// Candidate assignments of a lattice layout.
 pub(crate) fn candidates(lat: &Lattice, obs: &[Observation]) -> (Vec<Vec<Match>>, usize) {
-    let pts: Vec<Point2<f64>> = obs.iter().map(|o| o.position).collect();
+    // A grid's discs are alike: specks of dirt, much smaller, would only mislead the
+    // lattice's growth (its first neighbours). They stay clutter for the verification.
+    let keep = alike(obs);
+    let pts: Vec<Point2<f64>> = keep.iter().map(|&i| obs[i].position).collect();
     if pts.len() < 4 {
         return (Vec::new(), 0);
     }
@@ -228,7 +233,31 @@ pub(crate) fn candidates(lat: &Lattice, obs: &[Observation]) -> (Vec<Vec<Match>>
     }
     out.sort_by_key(|a| std::cmp::Reverse(a.0));
     out.truncate(CANDIDATES * 5);
-    (out.into_iter().map(|(_, m)| m).collect(), tests)
+    let back = |mut m: Vec<Match>| {
+        for x in &mut m {
+            x.spot = keep[x.spot];
+        }
+        m
+    };
+    (out.into_iter().map(|(_, m)| back(m)).collect(), tests)
+}
+
+/// The observations of a size like the larger ones (radius within a factor of 2 of the
+/// 90th percentile), all of them when radii are unknown.
+fn alike(obs: &[Observation]) -> Vec<usize> {
+    let mut r: Vec<f64> = obs.iter().filter_map(|o| o.radius).collect();
+    if r.len() < obs.len() / 2 || r.is_empty() {
+        return (0..obs.len()).collect();
+    }
+    r.sort_by(f64::total_cmp);
+    let p90 = r[(9 * r.len() / 10).min(r.len() - 1)];
+    (0..obs.len())
+        .filter(|&i| {
+            obs[i]
+                .radius
+                .is_none_or(|x| x >= 0.5 * p90 && x <= 2.0 * p90)
+        })
+        .collect()
 }
 
 /// The best (matrix, offset) assignments of spot cells to layout cells, by count.
@@ -253,13 +282,13 @@ fn assignments(
             mlo = (mlo.0.min(i), mlo.1.min(j));
             mhi = (mhi.0.max(i), mhi.1.max(j));
         }
-        // Offsets that keep the mapped cells' box overlapping the layout's box, limited
-        // to a window around the aligned boxes (the count drops fast beyond it).
-        let range = |l: i64, h: i64, ml: i64, mh: i64| {
-            let a = (l - ml).min(h - mh) - 2;
-            let b = (l - ml).max(h - mh) + 2;
-            (a, b.min(a + 200))
-        };
+        // A view of the grid is no larger than the grid (a few stray cells aside): a
+        // matrix that stretches the spots' box beyond the layout's is not a candidate.
+        if (mhi.0 - mlo.0) > (hi.0 - lo.0) + SLACK || (mhi.1 - mlo.1) > (hi.1 - lo.1) + SLACK {
+            continue;
+        }
+        // Offsets that keep the mapped box within the layout's (with the slack).
+        let range = |l: i64, h: i64, ml: i64, mh: i64| (l - ml - SLACK, h - mh + SLACK);
         let (ti0, ti1) = range(lo.0, hi.0, mlo.0, mhi.0);
         let (tj0, tj1) = range(lo.1, hi.1, mlo.1, mhi.1);
         let mut best: Vec<(usize, (i64, i64))> = Vec::new();

@@ -70,6 +70,9 @@ pub struct Observation {
     /// RMS distance of the spot's outline from the ellipse fitted to it, relative to the
     /// radius (a disc's image is an ellipse; a stray merged into it is not), if measured.
     pub outline_residual: Option<f64>,
+    /// The outline's ellipse (semi-axes a >= b and the major axis' angle, rad), if
+    /// measured, in the observation's unit.
+    pub ellipse: Option<(f64, f64, f64)>,
 }
 
 impl Observation {
@@ -84,6 +87,7 @@ impl Observation {
             },
             radius: None,
             outline_residual: None,
+            ellipse: None,
         }
     }
 
@@ -102,7 +106,24 @@ impl Observation {
         });
         let mut o = Self::new(position, sigma).with_radius(spot.radius);
         o.outline_residual = outline_residual(spot);
+        o.ellipse = spot
+            .ellipse
+            .as_ref()
+            .map(|e| (e.semi_major, e.semi_minor, e.angle));
         o
+    }
+
+    /// How far the disc reaches from its centre towards the unit direction `d`: the
+    /// ellipse's support function, else the radius.
+    fn reach(&self, d: &nalgebra::Vector2<f64>) -> Option<f64> {
+        match self.ellipse {
+            Some((a, b, angle)) => {
+                let (s, c) = angle.sin_cos();
+                let (u, v) = (c * d.x + s * d.y, -s * d.x + c * d.y);
+                Some((a * a * u * u + b * b * v * v).sqrt())
+            }
+            None => self.radius,
+        }
     }
 }
 
@@ -282,23 +303,19 @@ pub fn in_image(
     }
     let ee = layout.positions();
     let (usable, crowded) = uncrowded(obs);
-    let (candidates, tests) = match lattice::Lattice::of(&ee) {
+    let lat = lattice::Lattice::of(&ee);
+    let (candidates, tests) = match lat {
         Some(lat) => lattice::candidates(&lat, &usable),
         None => image::candidates(&usable, &ee, layout.min_spacing(), config),
     };
-    let id = decide(
-        candidates,
-        tests,
-        &usable,
-        layout,
-        &config_context(config, layout),
-    );
+    let ctx = config_context(config, layout);
+    let id = decide(candidates, tests, &usable, layout, &ctx);
     restore_indices(id, &crowded, obs.len())
 }
 
-/// Two discs closer than this many times the sum of their radii (plus a pixel of blur)
-/// touch: their centres are biased by each other's light.
-const TOUCHING: f64 = 1.15;
+/// Two discs closer than this many times the sum of their reaches towards each other
+/// (plus a pixel of blur) touch: their centres are biased by each other's light.
+const TOUCHING: f64 = 1.05;
 
 /// The observations whose disc touches another's, and the others: a stray touching an
 /// LED biases its centre by up to a pixel while its own noise looks small, so neither
@@ -312,11 +329,16 @@ fn uncrowded(obs: &[Observation]) -> (Vec<Observation>, Vec<usize>) {
     let grid = spatial::Grid::new(&pts, 2.0 * rmax);
     let mut crowded = Vec::new();
     for (i, o) in obs.iter().enumerate() {
-        let Some(ri) = o.radius else { continue };
+        if o.radius.is_none() {
+            continue;
+        }
         let mut touch = false;
         grid.within(&o.position, TOUCHING * 2.0 * rmax + 1.0, |j, d| {
-            if j != i
-                && let Some(rj) = obs[j].radius
+            if j == i || !(d > 0.0) {
+                return;
+            }
+            let dir = (obs[j].position - o.position) / d;
+            if let (Some(ri), Some(rj)) = (o.reach(&dir), obs[j].reach(&-dir))
                 && d < TOUCHING * (ri + rj) + 1.0
             {
                 touch = true;
@@ -452,11 +474,19 @@ fn decide(
             scored.push(s);
         }
     }
+    // One noise level for every comparison: that of the verified assignment explaining
+    // the most LEDs (a partial assignment fits its few points better, and at its variance
+    // factor the complete one would look worse than it is).
     let lambda = scored
         .iter()
         .filter(|s| s.rejected.is_none())
-        .map(|s| s.lambda)
-        .fold(f64::INFINITY, f64::min);
+        .max_by(|a, b| {
+            a.matches
+                .len()
+                .cmp(&b.matches.len())
+                .then(b.cost(b.lambda).total_cmp(&a.cost(a.lambda)))
+        })
+        .map_or(1.0, |s| s.lambda);
     let best = scored
         .iter()
         .enumerate()

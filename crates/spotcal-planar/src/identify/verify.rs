@@ -23,6 +23,8 @@ use super::{Handedness, Match, Observation};
 
 /// Per-point gate on `z / lambda` (a 5-sigma error in two dimensions).
 pub(crate) const GATE: f64 = 25.0;
+/// Per-point gate of the batch exclusion in large sets, at the median's variance factor.
+const BATCH_GATE: f64 = 4.0 * GATE;
 /// Cost of an LED with no observation (as a residual at the gate).
 pub(crate) const MISSING: f64 = GATE;
 /// The best assignment must beat any other (not equivalent by a layout symmetry) by this.
@@ -151,14 +153,6 @@ pub(crate) fn score(
         let w: Vec<f64> = sig.iter().map(|s| 1.0 / (s * s)).collect();
         let fitted = fit(ctx.model, &src, &dst, &w)?;
         let n = matches.len();
-        // Discs that do not look like their neighbours (a stray merged in): out first.
-        if let Some(k) = size_outlier(&matches, obs, &src, &fitted)
-            && n > minimal
-        {
-            excluded.push(matches[k].spot);
-            matches.remove(k);
-            continue;
-        }
         let raw: Vec<f64> = fitted
             .residuals
             .iter()
@@ -167,6 +161,28 @@ pub(crate) fn score(
             .collect();
         let p = ctx.model.parameters();
         let dof = 2 * n as isize - p as isize;
+        // Discs that do not look like their neighbours (a stray merged in), and, in large
+        // sets, every point beyond the gate at the median's variance factor: out at once.
+        let mut out = shape_outliers(&matches, obs, &src, &fitted);
+        if n > DELETION_MAX && dof > 0 {
+            let mut zs = raw.clone();
+            let robust = (median(&mut zs) / MEDIAN_CHI2_2 * (2 * n) as f64 / dof as f64).max(1.0);
+            // Lens distortion gives the residuals a tail that the median does not see:
+            // in a batch only the gross misses (10 robust sigmas) go; the single-point
+            // gate below takes the rest one at a time.
+            out.extend((0..n).filter(|&k| raw[k] / robust > BATCH_GATE));
+        } else {
+            out.truncate(1);
+        }
+        out.sort_unstable();
+        out.dedup();
+        if !out.is_empty() && n - out.len() >= minimal {
+            for &k in out.iter().rev() {
+                excluded.push(matches[k].spot);
+                matches.remove(k);
+            }
+            continue;
+        }
         let lambda_hat = if dof > 0 {
             (raw.iter().sum::<f64>() / dof as f64).max(1.0)
         } else {
@@ -180,7 +196,8 @@ pub(crate) fn score(
         // Above the noise: is one point to blame? Its prediction from the others tells.
         if lambda_hat > LAMBDA_SMALL
             && n > minimal + 1
-            && let Some(k) = deleted_outlier(&matches, obs, layout, &sig, &raw, ctx)
+            && n <= DELETION_MAX
+            && let Some(k) = deleted_outlier(&matches, obs, layout, &sig, ctx)
         {
             excluded.push(matches[k].spot);
             matches.remove(k);
@@ -254,56 +271,44 @@ fn lambda_cap(
 
 /// The match whose prediction from all the others misses it by the most, if that miss
 /// is beyond the gate at the others' own variance factor (an externally studentised
-/// residual; for large sets the others' fit is the whole fit).
+/// residual).
 fn deleted_outlier(
     matches: &[Match],
     obs: &[Observation],
     layout: &[Point2<f64>],
     sig: &[f64],
-    raw: &[f64],
     ctx: &Context<'_>,
 ) -> Option<usize> {
     let n = matches.len();
     let p = ctx.model.parameters() as isize;
     let mut worst: Option<(usize, f64)> = None;
     for k in 0..n {
-        let score = if n > DELETION_MAX {
-            // Many points: one cannot pull the fit much; its own residual decides.
-            let mut others: Vec<f64> = raw
-                .iter()
-                .enumerate()
-                .filter(|(j, _)| *j != k)
-                .map(|(_, z)| *z)
-                .collect();
-            raw[k] / (median(&mut others) / MEDIAN_CHI2_2).max(1.0)
-        } else {
-            let keep: Vec<usize> = (0..n).filter(|&j| j != k).collect();
-            let src: Vec<_> = keep.iter().map(|&j| layout[matches[j].led]).collect();
-            let dst: Vec<_> = keep
-                .iter()
-                .map(|&j| obs[matches[j].spot].position)
-                .collect();
-            let w: Vec<f64> = keep.iter().map(|&j| 1.0 / (sig[j] * sig[j])).collect();
-            let Some(f) = fit(ctx.model, &src, &dst, &w) else {
-                continue;
-            };
-            let dof = 2 * keep.len() as isize - p;
-            let lam = if dof > 0 {
-                let ss: f64 = f
-                    .residuals
-                    .iter()
-                    .zip(&keep)
-                    .map(|(e, &j)| e.norm_squared() / (sig[j] * sig[j]))
-                    .sum();
-                (ss / dof as f64).max(1.0)
-            } else {
-                1.0
-            };
-            let Some(pred) = f.predict(&layout[matches[k].led]) else {
-                continue;
-            };
-            (pred - obs[matches[k].spot].position).norm_squared() / (sig[k] * sig[k]) / lam
+        let keep: Vec<usize> = (0..n).filter(|&j| j != k).collect();
+        let src: Vec<_> = keep.iter().map(|&j| layout[matches[j].led]).collect();
+        let dst: Vec<_> = keep
+            .iter()
+            .map(|&j| obs[matches[j].spot].position)
+            .collect();
+        let w: Vec<f64> = keep.iter().map(|&j| 1.0 / (sig[j] * sig[j])).collect();
+        let Some(f) = fit(ctx.model, &src, &dst, &w) else {
+            continue;
         };
+        let dof = 2 * keep.len() as isize - p;
+        let lam = if dof > 0 {
+            let ss: f64 = f
+                .residuals
+                .iter()
+                .zip(&keep)
+                .map(|(e, &j)| e.norm_squared() / (sig[j] * sig[j]))
+                .sum();
+            (ss / dof as f64).max(1.0)
+        } else {
+            1.0
+        };
+        let Some(pred) = f.predict(&layout[matches[k].led]) else {
+            continue;
+        };
+        let score = (pred - obs[matches[k].spot].position).norm_squared() / (sig[k] * sig[k]) / lam;
         if worst.is_none_or(|(_, w)| score > w) {
             worst = Some((k, score));
         }
@@ -312,15 +317,16 @@ fn deleted_outlier(
     worst.filter(|&(_, w)| w > 2.0 * GATE).map(|(k, _)| k)
 }
 
-/// Index of the match whose disc is too large or too small for its neighbours, or whose
-/// outline is not an ellipse, if any: each disc's radius is normalised by the view's local
-/// scale `sqrt(|det J|)`.
-fn size_outlier(
+/// The matches whose disc is too large or too small for its neighbours, or whose
+/// outline is not an ellipse, worst first: each disc's radius is normalised by the
+/// view's local scale `sqrt(|det J|)`, each outline's departure compared with the
+/// median departure.
+fn shape_outliers(
     matches: &[Match],
     obs: &[Observation],
     src: &[Point2<f64>],
     fitted: &Fitted,
-) -> Option<usize> {
+) -> Vec<usize> {
     let sizes: Vec<Option<f64>> = matches
         .iter()
         .zip(src)
@@ -331,39 +337,42 @@ fn size_outlier(
             (s > 0.0 && r > 0.0).then(|| r / s)
         })
         .collect();
+    let mut found: Vec<(usize, f64)> = Vec::new();
     let mut known: Vec<f64> = sizes.iter().flatten().copied().collect();
-    let size = if known.len() >= 3 {
+    if known.len() >= 3 {
         let med = median(&mut known);
-        sizes
-            .iter()
-            .enumerate()
-            .filter_map(|(k, s)| s.map(|s| (k, (s / med - 1.0).abs() / SIZE_TOLERANCE)))
-            .filter(|&(_, d)| d > 1.0)
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-    } else {
-        None
-    };
+        found.extend(
+            sizes
+                .iter()
+                .enumerate()
+                .filter_map(|(k, s)| s.map(|s| (k, (s / med - 1.0).abs() / SIZE_TOLERANCE)))
+                .filter(|&(_, d)| d > 1.0),
+        );
+    }
     // The outline: an LED's image is an ellipse; an LED with a stray merged in is not.
     let outlines: Vec<Option<f64>> = matches
         .iter()
         .map(|m| obs[m.spot].outline_residual)
         .collect();
     let mut known: Vec<f64> = outlines.iter().flatten().copied().collect();
-    let outline = if known.len() >= 3 {
+    if known.len() >= 3 {
         let limit = OUTLINE_FACTOR * median(&mut known) + OUTLINE_FLOOR;
-        outlines
-            .iter()
-            .enumerate()
-            .filter_map(|(k, o)| o.map(|o| (k, o / limit)))
-            .filter(|&(_, d)| d > 1.0)
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-    } else {
-        None
-    };
-    match (size, outline) {
-        (Some(a), Some(b)) => Some(if a.1 >= b.1 { a.0 } else { b.0 }),
-        (a, b) => a.or(b).map(|x| x.0),
+        found.extend(
+            outlines
+                .iter()
+                .enumerate()
+                .filter_map(|(k, o)| o.map(|o| (k, o / limit)))
+                .filter(|&(_, d)| d > 1.0),
+        );
     }
+    found.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let mut out: Vec<usize> = Vec::new();
+    for (k, _) in found {
+        if !out.contains(&k) {
+            out.push(k);
+        }
+    }
+    out
 }
 
 /// LEDs without a match whose predicted observation is inside the frame.
