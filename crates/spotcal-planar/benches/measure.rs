@@ -3,7 +3,8 @@
 //! `planar/measure_1024x768`: one frame of pose tracking: spot detection (default
 //! configuration), identification on the plane and the pose with its covariance, for the
 //! paper-scale scene of the end-to-end tests (7 LEDs of 3 mm, camera tilted 20 degrees).
-//! `planar/measure_only`: identification and pose from already detected spots.
+//! `planar/measure_only`: identification and pose from already detected spots;
+//! `planar/measure_5k_strays`: the same among 5000 stray spots.
 
 // Benchmarks may panic on a broken invariant: that is a failure report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -15,7 +16,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use spotcal_planar::{CalibrationConfig, LedLayout, PlanarPose, calibrate, measure};
 use spotcal_render::{PlaneDisc, SpotScene, render};
-use spotcal_spots::{Detector, DetectorConfig, FrameView};
+use spotcal_spots::{Detector, DetectorConfig, FrameView, Spot};
 
 use spotcal_testkit::planar as common;
 
@@ -65,7 +66,40 @@ fn bench(c: &mut Criterion) {
     g.bench_function("measure_only", |b| {
         b.iter(|| measure(black_box(&spots), &cal, 0.01).unwrap())
     });
+    // The plate among 5000 detected stray spots (a frame full of reflections): the
+    // identification's spatial index keeps it near the cost of the plate alone.
+    let crowd = with_strays(&spots, 5000, 3);
+    g.bench_function("measure_5k_strays", |b| {
+        b.iter(|| measure(black_box(&crowd), &cal, 0.01).unwrap())
+    });
     g.finish();
+}
+
+/// `spots` plus `n` strays: copies of the plate's spots moved to random places of a
+/// 1024 x 768 frame (at least 20 px from every plate LED, so that the plate stays
+/// measurable).
+fn with_strays(spots: &[Spot], n: usize, seed: u64) -> Vec<Spot> {
+    use rand::RngExt;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = spots.to_vec();
+    while out.len() < spots.len() + n {
+        let mut s = spots[rng.random_range(0..spots.len())].clone();
+        let c = nalgebra::Point2::new(rng.random_range(0.0..1024.0), rng.random_range(0.0..768.0));
+        if spots.iter().any(|p| (p.centre - c).norm() < 20.0) {
+            continue;
+        }
+        let d = c - s.centre;
+        s.centre = c;
+        s.centroid += d;
+        for p in &mut s.contour {
+            *p += d;
+        }
+        if let Some(e) = &mut s.ellipse {
+            e.centre += d;
+        }
+        out.push(s);
+    }
+    out
 }
 
 criterion_group!(benches, bench);

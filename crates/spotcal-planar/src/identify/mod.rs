@@ -189,9 +189,6 @@ pub struct IdentifyConfig {
     /// ceiling camera with lens distortion). Default `None`: the noise and the
     /// redundancy decide.
     pub tolerance: Option<f64>,
-    /// Bounds `[x0, y0, x1, y1]` of what can be observed (the image): an LED predicted
-    /// outside is not counted as missing. Default `None`.
-    pub frame: Option<[f64; 4]>,
 }
 
 impl Default for IdentifyConfig {
@@ -200,7 +197,6 @@ impl Default for IdentifyConfig {
             model: ViewModel::Homography,
             handedness: Handedness::Image,
             tolerance: None,
-            frame: None,
         }
     }
 }
@@ -219,11 +215,6 @@ impl IdentifyConfig {
     /// Set the model tolerance (observation units).
     pub fn tolerance(mut self, t: f64) -> Self {
         self.tolerance = Some(t);
-        self
-    }
-    /// Set the observable frame `[x0, y0, x1, y1]`.
-    pub fn frame(mut self, f: [f64; 4]) -> Self {
-        self.frame = Some(f);
         self
     }
 }
@@ -394,7 +385,6 @@ fn config_context<'a>(config: &'a IdentifyConfig, layout: &LedLayout) -> Context
                 .fold(0.0, f64::max)
         },
         tolerance: config.tolerance,
-        frame: config.frame,
     }
 }
 

@@ -69,9 +69,6 @@ pub(crate) struct Context<'a> {
     pub layout_extent: f64,
     /// Model tolerance in observation units (px or mm), if the user gave one.
     pub tolerance: Option<f64>,
-    /// Observations beyond these bounds `[x0, y0, x1, y1]` cannot be seen: an LED
-    /// predicted outside is not counted as missing.
-    pub frame: Option<[f64; 4]>,
 }
 
 /// A verified (or rejected) assignment.
@@ -85,7 +82,7 @@ pub(crate) struct Scored {
     pub z: Vec<f64>,
     /// Observations dropped by the size test or the gate.
     pub excluded: Vec<usize>,
-    /// LEDs without an observation whose prediction lies in the frame.
+    /// LEDs without an observation (and a finite prediction).
     pub missing: usize,
     /// Why the assignment cannot be the answer (`None`: it passed every test).
     pub rejected: Option<String>,
@@ -219,7 +216,7 @@ pub(crate) fn score(
             matches.remove(k);
             continue;
         }
-        let missing = missing_leds(&matches, layout, &fitted, ctx);
+        let missing = missing_leds(&matches, layout, &fitted);
         let mut s = Scored {
             matches,
             fit: fitted,
@@ -375,13 +372,9 @@ fn shape_outliers(
     out
 }
 
-/// LEDs without a match whose predicted observation is inside the frame.
-fn missing_leds(
-    matches: &[Match],
-    layout: &[Point2<f64>],
-    fitted: &Fitted,
-    ctx: &Context<'_>,
-) -> usize {
+/// LEDs without a match whose predicted observation is finite. (Every one counts: an
+/// LED predicted off the image is as unexplained for one assignment as for another.)
+fn missing_leds(matches: &[Match], layout: &[Point2<f64>], fitted: &Fitted) -> usize {
     let mut used = vec![false; layout.len()];
     for m in matches {
         used[m.led] = true;
@@ -390,11 +383,7 @@ fn missing_leds(
         .iter()
         .zip(&used)
         .filter(|(_, u)| !**u)
-        .filter(|(x, _)| match (ctx.frame, fitted.predict(x)) {
-            (_, None) => false,
-            (None, Some(_)) => true,
-            (Some([x0, y0, x1, y1]), Some(p)) => p.x >= x0 && p.x <= x1 && p.y >= y0 && p.y <= y1,
-        })
+        .filter(|(x, _)| fitted.predict(x).is_some())
         .count()
 }
 
@@ -474,7 +463,8 @@ pub(crate) const MAX_FALSE_ALARMS: f64 = 1e-3;
 /// test): the `tests` hypotheses examined times the probability that, beyond the
 /// minimal set a hypothesis starts from, at least as many of the other LEDs land within
 /// the gate of a spot by chance. The unmatched spots are the clutter, spread uniformly
-/// over their bounding box (or the frame); a gate is the disc of radius
+/// over their bounding box (at least the plate's surroundings); a gate is the disc of
+/// radius
 /// `sqrt(GATE lambda) sigma`.
 pub(crate) fn false_alarms(
     s: &Scored,
@@ -490,24 +480,22 @@ pub(crate) fn false_alarms(
     if clutter == 0 || tests == 0 {
         return 0.0;
     }
-    let [x0, y0, x1, y1] = ctx.frame.unwrap_or_else(|| {
-        obs.iter().fold(
+    let [x0, y0, x1, y1] = obs.iter().fold(
+        [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ],
+        |b, o| {
             [
-                f64::INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::NEG_INFINITY,
-            ],
-            |b, o| {
-                [
-                    b[0].min(o.position.x),
-                    b[1].min(o.position.y),
-                    b[2].max(o.position.x),
-                    b[3].max(o.position.y),
-                ]
-            },
-        )
-    });
+                b[0].min(o.position.x),
+                b[1].min(o.position.y),
+                b[2].max(o.position.x),
+                b[3].max(o.position.y),
+            ]
+        },
+    );
     let mut sig: Vec<f64> = s
         .matches
         .iter()

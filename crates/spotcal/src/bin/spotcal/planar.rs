@@ -136,7 +136,6 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
     let spots = detector(a.polarity)?
         .detect(&frame)
         .map_err(|e| Failure::Input(format!("{}: {e}", a.image.display())))?;
-    let (w, h) = (frame.width(), frame.height());
     let method = match a.method {
         MethodArg::Contours => CalibrationMethod::Contours,
         MethodArg::CentreMl => CalibrationMethod::CentreMl,
@@ -147,12 +146,7 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
         HandednessArg::Mirrored => Handedness::Mirrored,
         HandednessArg::Any => Handedness::Any,
     };
-    let mut identify = IdentifyConfig::default().handedness(handedness).frame([
-        -0.5,
-        -0.5,
-        w as f64 - 0.5,
-        h as f64 - 0.5,
-    ]);
+    let mut identify = IdentifyConfig::default().handedness(handedness);
     if let Some(t) = a.model_tolerance {
         if !(t.is_finite() && t > 0.0) {
             return Err(Failure::Input(format!(
