@@ -74,7 +74,9 @@ fn render_plate(pose: &PlanarPose, hide: &[&str], name: &str, seed: u64) -> Path
 }
 
 fn calibrate(cal_img: &Path) -> PathBuf {
-    let out = dir().join("calibration.json");
+    // One output per calibration image: the tests run in parallel in one directory.
+    let stem = cal_img.file_stem().unwrap().to_string_lossy();
+    let out = dir().join(format!("calibration-{stem}.json"));
     let layout = fixture("layout.json");
     let v = json(&spotcal(&[
         "planar",
