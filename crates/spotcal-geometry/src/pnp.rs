@@ -21,13 +21,18 @@
 //!    `sum_i |pi(R X_i + t) - p_i|^2` with analytic Jacobians; the rotation is updated
 //!    on the manifold as `R = R_0 exp([w]x)` with `w` a rotation vector in the object
 //!    frame, the translation directly.
+//! 4. Coplanar points: a plane seen under weak perspective has a second pose, its tilt
+//!    mirrored about the line of sight, that fits nearly as well (Collins & Bartoli 2014,
+//!    IPPE). Both IPPE poses are refined too and the best minimum kept;
+//!    [`PnpSolution::alternative_rms_px`] tells how close the other came. (OpenCV's
+//!    `SOLVEPNP_ITERATIVE` refines one start only; `SOLVEPNP_IPPE` returns both.)
 //!
 //! With exact object points and Gaussian pixel noise this is the maximum-likelihood pose,
 //! and [`PnpSolution::covariance`] is its first-order covariance `s^2 (J^T J)^-1`.
 
 use nalgebra::{
-    DMatrix, DVector, Isometry3, Matrix3, Matrix3x4, Matrix6, Point2, Point3, SymmetricEigen,
-    Translation3, UnitQuaternion, Vector2, Vector3, Vector4, Vector6,
+    DMatrix, DVector, Isometry3, Matrix2, Matrix3, Matrix3x4, Matrix6, Point2, Point3,
+    SymmetricEigen, Translation3, UnitQuaternion, Vector2, Vector3, Vector4, Vector6,
 };
 
 use crate::camera::Camera;
@@ -128,6 +133,11 @@ pub struct PnpSolution {
     pub converged: bool,
     /// How the refinement was started.
     pub init: PnpInit,
+    /// Coplanar points without a guess: the RMS reprojection error, px, of the other
+    /// local minimum, the plane's tilt mirrored about the line of sight (both are
+    /// refined, the better returned). Close to [`Self::rms_px`], the pose's tilt is
+    /// weakly determined (a small or distant plane). `None` otherwise.
+    pub alternative_rms_px: Option<f64>,
 }
 
 impl PnpSolution {
@@ -216,23 +226,50 @@ pub fn solve_pnp(
         return Err(GeometryError::BehindCamera { z });
     }
 
-    let problem = PnpProblem {
-        camera,
-        object,
-        pixels,
-        rotation0: initial.rotation.to_rotation_matrix().into_inner(),
+    let (problem, report) = refine(camera, object, pixels, &initial, config)?;
+    // A plane seen under weak perspective has two poses that fit nearly as well, its tilt
+    // mirrored about the line of sight (Collins & Bartoli 2014, IPPE; OpenCV's
+    // `SOLVEPNP_IPPE` returns both). The homography start falls in either basin (the worse
+    // one in 39 of 300 4-point draws of a 25 x 20 mm plate at 800 mm, f = 2048 px, with
+    // 0.1 px noise), so both IPPE poses are refined as well and the best minimum kept.
+    let mut alternative_rms_px = None;
+    let (problem, report) = if init == PnpInit::Homography {
+        let mut best = (problem, report);
+        for start in ippe_poses(object, pixels, camera, &shape)
+            .into_iter()
+            .flatten()
+        {
+            if !object.iter().all(|p| (start * p).z > 0.0) {
+                continue;
+            }
+            let Ok((p2, r2)) = refine(camera, object, pixels, &start, config) else {
+                continue;
+            };
+            let pose = p2.pose(&r2.params);
+            let same = pose
+                .rotation
+                .angle_to(&best.0.pose(&best.1.params).rotation)
+                < SAME_MINIMUM_RAD;
+            if r2.cost < best.1.cost {
+                if !same {
+                    alternative_rms_px = Some(rms(&best.1.residuals, n));
+                }
+                best = (p2, r2);
+            } else if !same {
+                let r = rms(&r2.residuals, n);
+                alternative_rms_px = Some(alternative_rms_px.map_or(r, |a: f64| a.min(r)));
+            }
+        }
+        best
+    } else {
+        (problem, report)
     };
-    let t0 = initial.translation.vector;
-    let x0 = DVector::from_vec(vec![0.0, 0.0, 0.0, t0.x, t0.y, t0.z]);
-    let report = LevenbergMarquardt::default()
-        .max_iterations(config.max_iterations)
-        .solve(&problem, x0)?;
     let camera_from_object = problem.pose(&report.params);
     let covariance = covariance(&report, config.pixel_sigma)?;
     let residuals: Vec<Vector2<f64>> = (0..n)
         .map(|i| Vector2::new(report.residuals[2 * i], report.residuals[2 * i + 1]))
         .collect();
-    let rms_px = (report.residuals.norm_squared() / n as f64).sqrt();
+    let rms_px = rms(&report.residuals, n);
     Ok(PnpSolution {
         camera_from_object,
         rms_px,
@@ -241,6 +278,7 @@ pub fn solve_pnp(
         iterations: report.iterations,
         converged: report.termination.converged(),
         init,
+        alternative_rms_px,
     })
 }
 
@@ -260,6 +298,114 @@ fn covariance(report: &Report, sigma: Option<f64>) -> Result<Matrix6<f64>> {
         .copy_from(&right_jacobian(&w));
     let c = Matrix6::from_fn(|r, c| cov[(r, c)]);
     Ok(t * c * t.transpose())
+}
+
+/// Two refined poses closer than this (rad) are the same local minimum.
+const SAME_MINIMUM_RAD: f64 = 1e-4;
+
+fn rms(residuals: &DVector<f64>, n: usize) -> f64 {
+    (residuals.norm_squared() / n as f64).sqrt()
+}
+
+/// Levenberg-Marquardt from `initial`.
+fn refine<'a>(
+    camera: &'a Camera,
+    object: &'a [Point3<f64>],
+    pixels: &'a [Point2<f64>],
+    initial: &Isometry3<f64>,
+    config: &PnpConfig,
+) -> Result<(PnpProblem<'a>, Report)> {
+    let problem = PnpProblem {
+        camera,
+        object,
+        pixels,
+        rotation0: initial.rotation.to_rotation_matrix().into_inner(),
+    };
+    let t0 = initial.translation.vector;
+    let x0 = DVector::from_vec(vec![0.0, 0.0, 0.0, t0.x, t0.y, t0.z]);
+    let report = LevenbergMarquardt::default()
+        .max_iterations(config.max_iterations)
+        .solve(&problem, x0)?;
+    Ok((problem, report))
+}
+
+/// The two IPPE poses (Collins & Bartoli 2014, "Infinitesimal Plane-Based Pose
+/// Estimation", sec. 4) of the plane-to-image homography at the points' centroid: the
+/// plane's two tilts that agree to first order there. `None` when the homography does
+/// not give them (degenerate Jacobian).
+///
+/// With `G` the homography from centred plane coordinates `u` to normalised image
+/// points, `v` the image of the centroid and `J` the Jacobian of `u -> v` there: with
+/// `R_v` any rotation taking `e_z` to the ray of `v`, `[I | -v] R_v = [B | 0]`, and the
+/// upper-left 2x2 block of `R_v^T R` is `A / gamma`, `A = B^-1 J`, `gamma` the larger
+/// singular value of `A`. The third row's first two entries complete its columns to
+/// unit length, with either sign: the two poses. The depth of the centroid is `1 / gamma`.
+fn ippe_poses(
+    object: &[Point3<f64>],
+    pixels: &[Point2<f64>],
+    camera: &Camera,
+    shape: &Shape,
+) -> [Option<Isometry3<f64>>; 2] {
+    ippe_pair(object, pixels, camera, shape).unwrap_or([None, None])
+}
+
+fn ippe_pair(
+    object: &[Point3<f64>],
+    pixels: &[Point2<f64>],
+    camera: &Camera,
+    shape: &Shape,
+) -> Option<[Option<Isometry3<f64>>; 2]> {
+    let e = shape.axes;
+    let plane: Vec<Point2<f64>> = object
+        .iter()
+        .map(|p| {
+            let q = e.transpose() * (p - shape.centroid);
+            Point2::new(q.x, q.y)
+        })
+        .collect();
+    let normalized = pixels
+        .iter()
+        .map(|p| camera.normalized_from_pixel(p))
+        .collect::<Result<Vec<_>>>()
+        .ok()?;
+    let g = *homography::dlt(&normalized, &plane)
+        .ok()?
+        .image_from_plane();
+    if g[(2, 2)].abs() < f64::EPSILON {
+        return None;
+    }
+    let v = Vector2::new(g[(0, 2)] / g[(2, 2)], g[(1, 2)] / g[(2, 2)]);
+    let j = Matrix2::from_fn(|r, c| (g[(r, c)] - v[r] * g[(2, c)]) / g[(2, 2)]);
+    let ray = Vector3::new(v.x, v.y, 1.0).normalize();
+    let rv = UnitQuaternion::rotation_between(&Vector3::z(), &ray)?
+        .to_rotation_matrix()
+        .into_inner();
+    let m = nalgebra::Matrix2x3::new(1.0, 0.0, -v.x, 0.0, 1.0, -v.y) * rv;
+    let b = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+    let a = b.try_inverse()? * j;
+    let gamma = a.svd(false, false).singular_values.max();
+    if !(gamma > 0.0 && gamma.is_finite()) {
+        return None;
+    }
+    let rt = a / gamma;
+    let b0 = (1.0 - rt[(0, 0)].powi(2) - rt[(1, 0)].powi(2))
+        .max(0.0)
+        .sqrt();
+    let mut b1 = (1.0 - rt[(0, 1)].powi(2) - rt[(1, 1)].powi(2))
+        .max(0.0)
+        .sqrt();
+    if rt[(0, 0)] * rt[(0, 1)] + rt[(1, 0)] * rt[(1, 1)] > 0.0 {
+        b1 = -b1;
+    }
+    let t = Vector3::new(v.x, v.y, 1.0) / gamma;
+    let plane_from_object = isometry(&e.transpose(), &(-(e.transpose() * shape.centroid.coords)));
+    let pose = |sign: f64| {
+        let c0 = Vector3::new(rt[(0, 0)], rt[(1, 0)], sign * b0);
+        let c1 = Vector3::new(rt[(0, 1)], rt[(1, 1)], sign * b1);
+        let r = nearest_rotation(&Matrix3::from_columns(&[c0, c1, c0.cross(&c1)]))?;
+        Some(isometry(&(rv * r), &t) * plane_from_object)
+    };
+    Some([pose(1.0), pose(-1.0)])
 }
 
 /// The shape of the object point set: centroid, principal axes, coplanarity.
@@ -607,6 +753,84 @@ mod tests {
         let sol = solve_pnp(&cam, &obj, &px, &PnpConfig::default()).unwrap();
         assert_eq!(sol.init, PnpInit::Homography);
         assert_exact(&sol, &truth);
+    }
+
+    /// Small plates far away (weak perspective): the two tilt minima fit nearly alike,
+    /// and the homography start falls in the worse one for some draws (39 of 300 here).
+    /// The returned pose fits at least as well as the minimum of the true pose's basin in
+    /// every draw.
+    #[test]
+    fn planar_pose_is_the_better_of_the_two_tilt_minima() {
+        let cam = Camera::new(
+            Intrinsics::new(2048.0, 2048.0, 0.0, 511.5, 383.5).unwrap(),
+            Distortion::none(),
+        );
+        let noise = Normal::new(0.0, 0.1).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut single_start_worse = 0;
+        for _ in 0..300 {
+            let truth = Isometry3::from_parts(
+                Translation3::new(
+                    rng.random_range(-50.0..50.0),
+                    rng.random_range(-50.0..50.0),
+                    800.0,
+                ),
+                UnitQuaternion::from_euler_angles(
+                    rng.random_range(0.17..0.52),
+                    0.0,
+                    rng.random_range(0.0..6.0),
+                ),
+            );
+            // One point in each quadrant of a 50 x 40 mm plate: well spread by
+            // construction (three points bunched near a line are a different problem).
+            let object: Vec<Point3<f64>> = [(1.0, 1.0), (-1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)]
+                .iter()
+                .map(|&(sx, sy)| {
+                    Point3::new(
+                        sx * rng.random_range(4.0..12.5),
+                        sy * rng.random_range(3.0..10.0),
+                        0.0,
+                    )
+                })
+                .collect();
+            let px: Vec<Point2<f64>> = project(&cam, &truth, &object)
+                .iter()
+                .map(|p| p + Vector2::new(noise.sample(&mut rng), noise.sample(&mut rng)))
+                .collect();
+            let Ok(shape) = Shape::of(&object) else {
+                continue;
+            };
+            let Ok(sol) = solve_pnp(&cam, &object, &px, &PnpConfig::default()) else {
+                continue;
+            };
+            // The minimum of the true pose's basin: the answer is at least as good.
+            let best = solve_pnp(
+                &cam,
+                &object,
+                &px,
+                &PnpConfig::default().initial_guess(truth),
+            )
+            .unwrap()
+            .rms_px;
+            assert!(sol.rms_px <= best + 1e-9, "{} > {best}", sol.rms_px);
+            // Both tilts are tried; when they end in different minima, the other is
+            // reported and is not better.
+            if let Some(alt) = sol.alternative_rms_px {
+                assert!(alt >= sol.rms_px);
+            }
+            // What the homography start alone would have returned.
+            let normalized: Vec<Point2<f64>> = px
+                .iter()
+                .map(|p| cam.normalized_from_pixel(p).unwrap())
+                .collect();
+            let init = init_homography(&object, &normalized, &shape).unwrap();
+            let (_, single) = refine(&cam, &object, &px, &init, &PnpConfig::default()).unwrap();
+            single_start_worse += usize::from(rms(&single.residuals, 4) > sol.rms_px + 1e-9);
+        }
+        assert!(
+            single_start_worse > 0,
+            "the draws do not exercise the ambiguity"
+        );
     }
 
     #[test]
