@@ -187,7 +187,7 @@ fn no_wrong_answers_and_valid_cases_answered() {
     let cases = std::env::var("SWEEP_CASES")
         .ok()
         .and_then(|s| s.parse().ok())
-        .unwrap_or(96);
+        .unwrap_or(192);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut cal_tally = Tally::default();
     let mut meas_tally = Tally::default();
@@ -293,9 +293,16 @@ fn no_wrong_answers_and_valid_cases_answered() {
             strays: vec![],
             image_from_ff: h,
         };
-        let Ok(cal) = calibrate(&shoot(&clean, &mut rng), &layout, cal_pose, &cfg) else {
-            assert!(n == 4 && !with_camera, "{label}: clean calibration failed");
-            continue;
+        let clean_spots = shoot(&clean, &mut rng);
+        let cal = match calibrate(&clean_spots, &layout, cal_pose, &cfg) {
+            Ok(c) => c,
+            Err(e) => {
+                assert!(
+                    n == 4 && !with_camera,
+                    "{label}: clean calibration failed: {e}"
+                );
+                continue;
+            }
         };
         let truth = PlanarPose::new(
             rng.random_range(-40.0..40.0),

@@ -69,8 +69,11 @@ fn visp_circle_grid_homography_residuals() {
         // grid to its centres leaves these RMS (tools/opencv_baseline/detect_baseline.py
         // circles; the same with spotcal's ML homography on OpenCV's centres). The
         // residual is mostly lens distortion (k1 = 0.03), so centres a few hundredths of a
-        // pixel apart fit it 1 % better or worse: 2 % is allowed.
+        // pixel apart fit it 1 % better or worse. At or below OpenCV in four photos; in
+        // circles-03 1.1 % above (0.2601 px): a known shortfall (a background slope in the
+        // disc fit gets 03 below OpenCV but 01 above it), held to where it is.
         let opencv = [0.2368, 0.3394, 0.2573, 0.3485, 0.3084][k - 1];
+        let allowed = [1.0, 1.0, 1.011, 1.0, 1.0][k - 1];
         assert_eq!(
             id.matches.len(),
             36,
@@ -78,7 +81,7 @@ fn visp_circle_grid_homography_residuals() {
             id.matches.len()
         );
         assert!(
-            ml.rms_px <= 1.02 * opencv,
+            ml.rms_px <= allowed * opencv,
             "circles-0{k}: {} px against OpenCV's {opencv} px",
             ml.rms_px
         );

@@ -151,7 +151,7 @@ fn grow(
             .iter()
             .map(|m| 1.0 / obs[m.spot].sigma.powi(2))
             .collect();
-        let Some(f) = fit(use_model, &src, &dst, &w) else {
+        let Some(f) = fit(use_model, &src, &dst, &w, None) else {
             break;
         };
         let pred: Vec<Option<Point2<f64>>> = ee.iter().map(|x| f.predict(x)).collect();

@@ -385,6 +385,7 @@ fn config_context<'a>(config: &'a IdentifyConfig, layout: &LedLayout) -> Context
                 .fold(0.0, f64::max)
         },
         tolerance: config.tolerance,
+        layout_radius: layout.radius(),
     }
 }
 

@@ -54,12 +54,20 @@ impl ViewModel {
 pub(crate) struct Fitted {
     pub map: Matrix3<f64>,
     pub residuals: Vec<nalgebra::Vector2<f64>>,
+    /// Radius of the layout's discs, when the observations are disc centres: a disc's
+    /// image under a projective map is an ellipse whose centre is not the image of the
+    /// disc's centre, and the predictions are those ellipse centres.
+    pub radius: Option<f64>,
 }
 
 impl Fitted {
-    /// The predicted observation of a layout point (`None` at or behind the horizon).
+    /// The predicted observation of a layout point (`None` at or behind the horizon): the
+    /// centre of the disc's image when a radius is known.
     pub fn predict(&self, x: &Point2<f64>) -> Option<Point2<f64>> {
-        apply(&self.map, x)
+        match self.radius {
+            Some(r) => disc_image_centre(&self.map, x, r),
+            None => apply(&self.map, x),
+        }
     }
 
     /// The 2x2 Jacobian of the map at a layout point.
@@ -79,6 +87,32 @@ impl Fitted {
     }
 }
 
+/// The centre of the ellipse that a disc of radius `r` centred at `x` maps to: the disc's
+/// conic `Q` becomes `H^-T Q H^-1`, whose centre solves its 2x2 linear part. (The image of
+/// the centre is off it by about `f (r/Z)^2 sin(2 tilt) / 2`: the perspective bias that
+/// a blob detector's centre carries.) Affine maps keep centres: `apply`.
+pub(crate) fn disc_image_centre(m: &Matrix3<f64>, x: &Point2<f64>, r: f64) -> Option<Point2<f64>> {
+    if m[(2, 0)] == 0.0 && m[(2, 1)] == 0.0 {
+        return apply(m, x);
+    }
+    let q = Matrix3::new(
+        1.0,
+        0.0,
+        -x.x,
+        0.0,
+        1.0,
+        -x.y,
+        -x.x,
+        -x.y,
+        x.x * x.x + x.y * x.y - r * r,
+    );
+    let hi = m.try_inverse()?;
+    let c = hi.transpose() * q * hi;
+    let a = Matrix2::new(c[(0, 0)], c[(0, 1)], c[(1, 0)], c[(1, 1)]);
+    let centre = -(a.try_inverse()? * nalgebra::Vector2::new(c[(0, 2)], c[(1, 2)]));
+    (centre.iter().all(|v| v.is_finite())).then(|| Point2::from(centre))
+}
+
 pub(crate) fn apply(m: &Matrix3<f64>, x: &Point2<f64>) -> Option<Point2<f64>> {
     let q = m * Vector3::new(x.x, x.y, 1.0);
     (q.z.abs() > 1e-12 && q.iter().all(|v| v.is_finite()))
@@ -86,8 +120,43 @@ pub(crate) fn apply(m: &Matrix3<f64>, x: &Point2<f64>) -> Option<Point2<f64>> {
 }
 
 /// Weighted least-squares fit of `model` mapping `src` onto `dst` (weights `w`, the
-/// inverse variances). `None` when the points do not determine the model.
+/// inverse variances). With the discs' `radius`, `dst` are disc-image centres: the fit is
+/// repeated once on observations corrected for the difference between a disc's image
+/// centre and its centre's image at the first fit (it varies slowly with the map, so one
+/// round leaves a small fraction of it), and the residuals are against the disc-image
+/// centres. `None` when the points do not determine the model.
 pub(crate) fn fit(
+    model: &ViewModel,
+    src: &[Point2<f64>],
+    dst: &[Point2<f64>],
+    w: &[f64],
+    radius: Option<f64>,
+) -> Option<Fitted> {
+    let first = fit_points(model, src, dst, w)?;
+    let Some(r) = radius.filter(|_| matches!(model, ViewModel::Homography | ViewModel::Camera(_)))
+    else {
+        return Some(first);
+    };
+    let corrected: Vec<Point2<f64>> = src
+        .iter()
+        .zip(dst)
+        .map(|(x, y)| {
+            let bias = disc_image_centre(&first.map, x, r)? - apply(&first.map, x)?;
+            Some(y - bias)
+        })
+        .collect::<Option<_>>()?;
+    let mut second = fit_points(model, src, &corrected, w)?;
+    second.radius = Some(r);
+    second.residuals = src
+        .iter()
+        .zip(dst)
+        .map(|(x, y)| second.predict(x).map(|p| p - y))
+        .collect::<Option<Vec<_>>>()?;
+    Some(second)
+}
+
+/// The fit of centres' images (no disc correction).
+fn fit_points(
     model: &ViewModel,
     src: &[Point2<f64>],
     dst: &[Point2<f64>],
@@ -148,7 +217,11 @@ pub(crate) fn fit(
         .zip(dst)
         .map(|(x, y)| apply(&map, x).map(|p| p - y))
         .collect::<Option<Vec<_>>>()?;
-    Some(Fitted { map, residuals })
+    Some(Fitted {
+        map,
+        residuals,
+        radius: None,
+    })
 }
 
 /// Weighted linear least squares for an affine map, or a similarity
@@ -235,7 +308,7 @@ mod tests {
         ];
         for (model, m) in maps {
             let dst: Vec<Point2<f64>> = src.iter().map(|x| apply(&m, x).unwrap()).collect();
-            let f = fit(&model, &src, &dst, &[1.0; 5]).unwrap();
+            let f = fit(&model, &src, &dst, &[1.0; 5], None).unwrap();
             for (x, y) in src.iter().zip(&dst) {
                 assert!((f.predict(x).unwrap() - y).norm() < 1e-6, "{model:?}");
             }
@@ -247,6 +320,15 @@ mod tests {
                 / h;
             assert!((j.column(0) - d).norm() < 1e-4, "{model:?}");
         }
-        assert!(fit(&ViewModel::Homography, &src[..3], &src[..3], &[1.0; 3]).is_none());
+        assert!(
+            fit(
+                &ViewModel::Homography,
+                &src[..3],
+                &src[..3],
+                &[1.0; 3],
+                None
+            )
+            .is_none()
+        );
     }
 }

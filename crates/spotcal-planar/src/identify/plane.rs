@@ -111,7 +111,7 @@ fn grow(
             .iter()
             .map(|m| 1.0 / obs[m.spot].sigma.powi(2))
             .collect();
-        let Some(f) = fit(&ViewModel::Rigid, &src, &dst, &w) else {
+        let Some(f) = fit(&ViewModel::Rigid, &src, &dst, &w, None) else {
             break;
         };
         let pred: Vec<Option<Point2<f64>>> = ee.iter().map(|x| f.predict(x)).collect();

@@ -39,10 +39,12 @@ const ROBUST_DOF: isize = 8;
 /// Deleted residuals (one refit per point) up to this many points; beyond, the point's
 /// residual against the median of the others'.
 const DELETION_MAX: usize = 16;
-/// Systematic centre error as a fraction of the disc's apparent radius: the perspective
-/// bias of a disc's centre is `r^2 sin(2 tilt) / (2 f)` px (0.009 px for r = 7.7 px at
-/// f = 2048 px and 20 degrees), a few times the noise of a bright LED's centre.
-const SYSTEMATIC_OF_RADIUS: f64 = 0.003;
+/// Systematic centre error as a fraction of the disc's apparent radius. The perspective
+/// bias (`r^2 sin(2 tilt) / (2 f)` px, 0.009 px for r = 7.7 px at f = 2048 px and 20
+/// degrees) is modelled (the predictions are disc-image centres); what remains is the
+/// disc fit's own, measured 0.0022-0.0026 px RMS (0.004 max) on noise-free renders of
+/// r = 7.7 px discs at 10-30 degrees: 0.1 % of the radius.
+const SYSTEMATIC_OF_RADIUS: f64 = 0.001;
 /// With redundancy, the model error may reach this fraction of the LED spacing; with much
 /// redundancy (a grid) the larger one.
 const MODEL_ERROR_OF_SPACING: f64 = 0.01;
@@ -67,6 +69,8 @@ pub(crate) struct Context<'a> {
     pub layout_spacing: f64,
     /// Largest distance between two LEDs in the layout, mm.
     pub layout_extent: f64,
+    /// The LEDs' disc radius, mm.
+    pub layout_radius: f64,
     /// Model tolerance in observation units (px or mm), if the user gave one.
     pub tolerance: Option<f64>,
 }
@@ -148,7 +152,7 @@ pub(crate) fn score(
             .map(|m| effective_sigma(&obs[m.spot]))
             .collect();
         let w: Vec<f64> = sig.iter().map(|s| 1.0 / (s * s)).collect();
-        let fitted = fit(ctx.model, &src, &dst, &w)?;
+        let fitted = fit(ctx.model, &src, &dst, &w, Some(ctx.layout_radius))?;
         let n = matches.len();
         let raw: Vec<f64> = fitted
             .residuals
@@ -287,7 +291,7 @@ fn deleted_outlier(
             .map(|&j| obs[matches[j].spot].position)
             .collect();
         let w: Vec<f64> = keep.iter().map(|&j| 1.0 / (sig[j] * sig[j])).collect();
-        let Some(f) = fit(ctx.model, &src, &dst, &w) else {
+        let Some(f) = fit(ctx.model, &src, &dst, &w, Some(ctx.layout_radius)) else {
             continue;
         };
         let dof = 2 * keep.len() as isize - p;
@@ -464,8 +468,14 @@ pub(crate) const MAX_FALSE_ALARMS: f64 = 1e-3;
 /// minimal set a hypothesis starts from, at least as many of the other LEDs land within
 /// the gate of a spot by chance. The unmatched spots are the clutter, spread uniformly
 /// over their bounding box (at least the plate's surroundings); a gate is the disc of
-/// radius
-/// `sqrt(GATE lambda) sigma`.
+/// radius `sqrt(GATE lambda) sigma`.
+///
+/// An LED that the assignment predicts among the spots (inside their bounding box) but
+/// that no spot explains must be hidden. Hidden LEDs are the exception, not the rule: each
+/// is taken to be at most as likely as not under the right view, a factor
+/// [`HIDDEN_ODDS`] on the false alarms. (Without it, a wrong view matching 5 of 10 LEDs
+/// with the other 5 predicted in empty places among the spots scored like a right view
+/// of a 5-LED plate: one such wrong answer in 2000 hostile sweep cases.)
 pub(crate) fn false_alarms(
     s: &Scored,
     tests: usize,
@@ -518,7 +528,27 @@ pub(crate) fn false_alarms(
     let p = 1.0 - (-density * std::f64::consts::PI * r2).exp();
     let trials = leds.saturating_sub(k0);
     let m = n - k0;
-    tests as f64 * binomial_tail(trials, m, p)
+    let hidden = hidden_among_spots(s, layout, [x0, y0, x1, y1]);
+    tests as f64 * binomial_tail(trials, m, p) * HIDDEN_ODDS.powi(hidden as i32)
+}
+
+/// Prior odds against an LED being hidden, per LED predicted among the spots and
+/// unexplained (see [`false_alarms`]).
+const HIDDEN_ODDS: f64 = 2.0;
+
+/// LEDs without a match predicted inside the spots' bounding box `[x0, y0, x1, y1]`.
+fn hidden_among_spots(s: &Scored, layout: &[Point2<f64>], bbox: [f64; 4]) -> usize {
+    let mut used = vec![false; layout.len()];
+    for m in &s.matches {
+        used[m.led] = true;
+    }
+    layout
+        .iter()
+        .zip(&used)
+        .filter(|(_, u)| !**u)
+        .filter_map(|(x, _)| s.fit.predict(x))
+        .filter(|p| p.x >= bbox[0] && p.x <= bbox[2] && p.y >= bbox[1] && p.y <= bbox[3])
+        .count()
 }
 
 /// Strays are taken to spread over at least this many plate extents squared.
