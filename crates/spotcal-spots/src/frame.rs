@@ -154,6 +154,9 @@ pub enum Frame {
 impl Frame {
     /// Decode PNG, TIFF, PGM/PNM, BMP or JPEG bytes (format guessed from the content).
     pub fn decode(bytes: &[u8]) -> Result<Self> {
+        if let Some(reason) = truncated_jpeg(bytes) {
+            return Err(SpotsError::Decode { reason });
+        }
         let img = image::load_from_memory(bytes).map_err(|e| SpotsError::Decode {
             reason: e.to_string(),
         })?;
@@ -251,4 +254,26 @@ impl Frame {
             Frame::Gray16 { data, .. } => data[i] as f64,
         })
     }
+}
+
+/// Why a JPEG stream is incomplete, if it is: its last scan (after the last SOS marker,
+/// `FF DA`) must be closed by the end-of-image marker `FF D9`. The decoder fills a
+/// truncated scan with grey and reports success (the first 1,500 of 18,750 bytes of a
+/// photo decoded to a full 320 x 240 image with four spurious spots); inside entropy-coded
+/// data every `FF` is stuffed (`FF 00`) or a restart marker, so `FF D9` after the last SOS
+/// is the end of the image. Not a JPEG (no `FF D8` start): `None`.
+fn truncated_jpeg(bytes: &[u8]) -> Option<String> {
+    if !bytes.starts_with(&[0xFF, 0xD8]) {
+        return None;
+    }
+    let Some(sos) = bytes.windows(2).rposition(|w| w == [0xFF, 0xDA]) else {
+        return Some("JPEG without image data (no start-of-scan marker)".into());
+    };
+    let closed = bytes[sos..].windows(2).any(|w| w == [0xFF, 0xD9]);
+    (!closed).then(|| {
+        format!(
+            "truncated JPEG: no end-of-image marker after the last scan ({} bytes)",
+            bytes.len()
+        )
+    })
 }

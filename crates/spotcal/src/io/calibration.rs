@@ -13,7 +13,16 @@ use spotcal_planar::{Calibration, CalibrationMethod, PlanarPose};
 use super::intrinsics::IntrinsicsFile;
 use super::layout::LayoutFile;
 use super::matrix::{from_rows, rows};
-use super::{IoError, field_err, read_json, to_value};
+use super::{IoError, MAX_MM, bounded, check_covariance, field_err, read_json, to_value};
+
+/// Largest magnitude of an entry of `ff_from_image` or of its covariance: the homography
+/// maps pixels to millimetres, entries of order 1e-3 to 1e3.
+const MAX_HOMOGRAPHY: f64 = 1.0e9;
+/// Largest |phi| of the calibration pose, rad.
+const MAX_PHI: f64 = 1.0e3;
+/// Largest |contour offset|, px: the fitted shift of the half-level contour is a fraction
+/// of a pixel; tens of pixels would be a different disc.
+const MAX_CONTOUR_OFFSET_PX: f64 = 100.0;
 
 /// The calibration file. `image_from_ff` and `ambiguous` are written for people and
 /// other tools but not read: the reader derives them from `ff_from_image` and the
@@ -74,6 +83,31 @@ impl CalibrationFile {
     }
 
     fn into_calibration(self, path: &Path) -> Result<Calibration, IoError> {
+        for (r, row) in self.ff_from_image.iter().enumerate() {
+            for (c, v) in row.iter().enumerate() {
+                bounded(
+                    path,
+                    &format!("ff_from_image[{r}][{c}]"),
+                    *v,
+                    MAX_HOMOGRAPHY,
+                )?;
+            }
+        }
+        bounded(path, "pose[0]", self.pose[0], MAX_MM)?;
+        bounded(path, "pose[1]", self.pose[1], MAX_MM)?;
+        bounded(path, "pose[2]", self.pose[2], MAX_PHI)?;
+        for (field, v) in [("rms_mm", self.rms_mm), ("rms_px", self.rms_px)] {
+            if !(0.0..=MAX_MM).contains(&v) {
+                return Err(field_err(
+                    path,
+                    field,
+                    format!("{v} is not in [0, {MAX_MM:e}]"),
+                ));
+            }
+        }
+        if let Some(o) = self.contour_offset_px {
+            bounded(path, "contour_offset_px", o, MAX_CONTOUR_OFFSET_PX)?;
+        }
         let h = Homography::from_plane_from_image(from_rows(&self.ff_from_image))
             .map_err(|e| field_err(path, "ff_from_image", e))?;
         let layout = self.layout.into_layout(path, "layout")?;
@@ -98,7 +132,9 @@ impl CalibrationFile {
                 if rows.len() != 8 || rows.iter().any(|r| r.len() != 8) {
                     return Err(field_err(path, "covariance", "must be 8 x 8"));
                 }
-                Some(SMatrix::<f64, 8, 8>::from_fn(|r, c| rows[r][c]))
+                let m = SMatrix::<f64, 8, 8>::from_fn(|r, c| rows[r][c]);
+                check_covariance(path, "covariance", &m, MAX_HOMOGRAPHY)?;
+                Some(m)
             }
         };
         let camera = match &self.intrinsics {

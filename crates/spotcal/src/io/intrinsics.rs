@@ -34,6 +34,29 @@ impl IntrinsicsFile {
 
     /// The camera, validated; errors name `field.camera_matrix` and `field.dist_coeffs`.
     pub(super) fn to_camera(&self, path: &Path, field: &str) -> Result<Camera, IoError> {
+        let km: Vec<f64> = self.camera_matrix.iter().flatten().copied().collect();
+        check_ranges(path, &km, &self.dist_coeffs).map_err(|e| match e {
+            IoError::Field {
+                path,
+                field: f,
+                reason,
+            } => IoError::Field {
+                path,
+                field: format!("{field}.{f}"),
+                reason,
+            },
+            e => e,
+        })?;
+        let side = 1..=MAX_IMAGE_SIDE as u32;
+        if let Some([w, h]) = self.image_size
+            && !(side.contains(&w) && side.contains(&h))
+        {
+            return Err(field_err(
+                path,
+                &format!("{field}.image_size"),
+                format!("must be two integers from 1 to {MAX_IMAGE_SIDE:e}, got [{w}, {h}]"),
+            ));
+        }
         let k = Intrinsics::from_matrix(&from_rows(&self.camera_matrix))
             .map_err(|e| field_err(path, &format!("{field}.camera_matrix"), e))?;
         let d = Distortion::from_opencv(&self.dist_coeffs)
@@ -67,6 +90,67 @@ fn yaml_to_json(y: &yaml_rust2::Yaml) -> Value {
         ),
         _ => Value::Null,
     }
+}
+
+/// Refuse YAML with aliases (`*name`). Intrinsics files never need them, and expanding
+/// them is exponential: a few hundred bytes of nested aliases (a "billion laughs") took
+/// 5.9 GB. The event stream is scanned first, before anything is built.
+fn refuse_yaml_aliases(path: &Path, body: &str) -> Result<(), IoError> {
+    use yaml_rust2::parser::{Event, Parser};
+    let mut parser = Parser::new_from_str(body);
+    loop {
+        match parser.next_token() {
+            Ok((Event::StreamEnd, _)) => return Ok(()),
+            Ok((Event::Alias(_), mark)) => {
+                return Err(IoError::Parse {
+                    path: path.to_owned(),
+                    message: format!(
+                        "YAML alias at line {}: aliases are not supported in intrinsics files",
+                        mark.line()
+                    ),
+                });
+            }
+            Ok(_) => {}
+            Err(e) => {
+                return Err(IoError::Parse {
+                    path: path.to_owned(),
+                    message: format!("neither JSON nor YAML: {e}"),
+                });
+            }
+        }
+    }
+}
+
+/// Largest image side accepted, px.
+const MAX_IMAGE_SIDE: f64 = 1.0e5;
+/// Largest magnitude of a distortion coefficient: far beyond any lens model's (OpenCV's
+/// rational model stays within a few hundred), small enough that the distortion
+/// polynomial cannot overflow.
+const MAX_DISTORTION: f64 = 1.0e4;
+/// Largest focal length or principal-point coordinate magnitude, px.
+const MAX_PIXELS: f64 = 1.0e7;
+
+/// Range checks of the intrinsics' numbers (the geometry crate checks their consistency).
+fn check_ranges(path: &Path, k: &[f64], d: &[f64]) -> Result<(), IoError> {
+    if let Some((i, v)) = k.iter().enumerate().find(|(_, v)| !(v.abs() <= MAX_PIXELS)) {
+        return Err(field_err(
+            path,
+            &format!("camera_matrix[{}][{}]", i / 3, i % 3),
+            format!("{v} is not a number of pixels within +-{MAX_PIXELS:e}"),
+        ));
+    }
+    if let Some((i, v)) = d
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !(v.abs() <= MAX_DISTORTION))
+    {
+        return Err(field_err(
+            path,
+            &format!("dist_coeffs[{i}]"),
+            format!("{v} is outside +-{MAX_DISTORTION:e}"),
+        ));
+    }
+    Ok(())
 }
 
 /// The numbers of an OpenCV / ROS matrix node (`{rows, cols, data}`) or a plain array
@@ -107,6 +191,7 @@ pub fn read_intrinsics(path: &Path) -> Result<Camera, IoError> {
             } else {
                 &text
             };
+            refuse_yaml_aliases(path, body)?;
             let docs = yaml_rust2::YamlLoader::load_from_str(body).map_err(|e| IoError::Parse {
                 path: path.to_owned(),
                 message: format!("neither JSON nor YAML: {e}"),
@@ -127,9 +212,7 @@ pub fn read_intrinsics(path: &Path) -> Result<Camera, IoError> {
         .and_then(matrix_data)
         .filter(|d| d.len() == 9)
         .ok_or_else(|| field_err(path, "camera_matrix", "missing, or not 3 x 3 numbers"))?;
-    let m = Matrix3::from_row_slice(&km);
-    let k = Intrinsics::from_matrix(&m).map_err(|e| field_err(path, "camera_matrix", e))?;
-    let dist = any_key(
+    let dist_field = any_key(
         &doc,
         &[
             "dist_coeffs",
@@ -139,7 +222,10 @@ pub fn read_intrinsics(path: &Path) -> Result<Camera, IoError> {
     )
     .and_then(matrix_data)
     .ok_or_else(|| field_err(path, "dist_coeffs", "missing, or not a list of numbers"))?;
-    let d = Distortion::from_opencv(&dist).map_err(|e| field_err(path, "dist_coeffs", e))?;
+    check_ranges(path, &km, &dist_field)?;
+    let m = Matrix3::from_row_slice(&km);
+    let k = Intrinsics::from_matrix(&m).map_err(|e| field_err(path, "camera_matrix", e))?;
+    let d = Distortion::from_opencv(&dist_field).map_err(|e| field_err(path, "dist_coeffs", e))?;
     let cam = Camera::new(k, d);
     let size = match doc.get("image_size").and_then(matrix_data) {
         Some(s) if s.len() == 2 => Some([s[0], s[1]]),
@@ -152,14 +238,19 @@ pub fn read_intrinsics(path: &Path) -> Result<Camera, IoError> {
         },
     };
     Ok(match size {
-        Some([w, h]) if w >= 1.0 && h >= 1.0 && w.fract() == 0.0 && h.fract() == 0.0 => {
+        Some([w, h])
+            if (1.0..=MAX_IMAGE_SIDE).contains(&w)
+                && (1.0..=MAX_IMAGE_SIDE).contains(&h)
+                && w.fract() == 0.0
+                && h.fract() == 0.0 =>
+        {
             cam.with_image_size(w as u32, h as u32)
         }
-        Some(_) => {
+        Some([w, h]) => {
             return Err(field_err(
                 path,
                 "image_size",
-                "must be two positive integers",
+                format!("must be two integers from 1 to {MAX_IMAGE_SIDE:e}, got [{w}, {h}]"),
             ));
         }
         None => cam,

@@ -10,7 +10,7 @@ use spotcal_geometry::rotation::EulerZyx;
 use spotcal_laser::{LaserCalibration, LaserParams, OriginAxis, Sample, Start};
 
 use super::rigid::RigidEntry;
-use super::{IoError, field_err, read_json, to_value};
+use super::{IoError, MAX_PX, bounded, read_json, to_value};
 
 /// The samples file.
 #[derive(Serialize, Deserialize)]
@@ -45,12 +45,8 @@ impl SamplesFile {
                 let pose = s
                     .base_from_ee
                     .to_isometry(path, &format!("samples[{i}].base_from_ee"))?;
-                if s.pixel.iter().any(|v| !v.is_finite()) {
-                    return Err(field_err(
-                        path,
-                        &format!("samples[{i}].pixel"),
-                        "not finite",
-                    ));
+                for (k, v) in s.pixel.iter().enumerate() {
+                    bounded(path, &format!("samples[{i}].pixel[{k}]"), *v, MAX_PX)?;
                 }
                 Ok(Sample::new(pose, Point2::new(s.pixel[0], s.pixel[1])))
             })

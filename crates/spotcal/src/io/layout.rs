@@ -8,7 +8,7 @@ use serde_json::Value;
 use spotcal_geometry::nalgebra::Point2;
 use spotcal_planar::{Led, LedLayout};
 
-use super::{IoError, field_err, read_json, to_value};
+use super::{IoError, MAX_MM, bounded, field_err, read_json, to_value};
 
 /// The layout file, also embedded in the calibration file.
 #[derive(Serialize, Deserialize)]
@@ -43,6 +43,19 @@ impl LayoutFile {
 
     /// The layout, validated by [`LedLayout::new`]; its errors name `field`.
     pub(super) fn into_layout(self, path: &Path, field: &str) -> Result<LedLayout, IoError> {
+        // `field` is the layout's place in the file: "" at the top level.
+        let name = |f: String| {
+            if field.is_empty() {
+                f
+            } else {
+                format!("{field}.{f}")
+            }
+        };
+        bounded(path, &name("radius".into()), self.radius, MAX_MM)?;
+        for (i, l) in self.leds.iter().enumerate() {
+            bounded(path, &name(format!("leds[{i}].x")), l.x, MAX_MM)?;
+            bounded(path, &name(format!("leds[{i}].y")), l.y, MAX_MM)?;
+        }
         let leds = self
             .leds
             .into_iter()
@@ -51,14 +64,15 @@ impl LayoutFile {
                 position: Point2::new(l.x, l.y),
             })
             .collect();
-        LedLayout::new(self.radius, leds).map_err(|e| field_err(path, field, e))
+        let whole = if field.is_empty() { "leds" } else { field };
+        LedLayout::new(self.radius, leds).map_err(|e| field_err(path, whole, e))
     }
 }
 
 /// Read an LED layout file `{"radius": r, "leds": [{"id", "x", "y"}, ...]}`.
 pub fn read_layout(path: &Path) -> Result<LedLayout, IoError> {
     let f: LayoutFile = read_json(path)?;
-    f.into_layout(path, "leds")
+    f.into_layout(path, "")
 }
 
 /// A layout as JSON.

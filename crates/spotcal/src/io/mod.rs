@@ -99,6 +99,16 @@ pub enum IoError {
         /// What is wrong.
         reason: String,
     },
+    /// The file is larger than the input cap ([`max_input_bytes`]).
+    #[error(
+        "{path}: larger than the input limit of {limit} bytes (set SPOTCAL_MAX_INPUT_BYTES to raise it)"
+    )]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// The cap, bytes.
+        limit: u64,
+    },
     /// A value to be written is not finite.
     #[error("output field {field} is not finite")]
     NonFiniteOutput {
@@ -107,10 +117,57 @@ pub enum IoError {
     },
 }
 
-fn read_text(path: &Path) -> Result<String, IoError> {
-    std::fs::read_to_string(path).map_err(|source| IoError::Read {
+/// The default cap on an input file's size, bytes (512 MiB): far above any image or
+/// JSON file of the contract, far below what would exhaust memory.
+pub const DEFAULT_MAX_INPUT_BYTES: u64 = 512 * 1024 * 1024;
+
+/// The cap on an input file's size, bytes: `SPOTCAL_MAX_INPUT_BYTES` if set to a positive
+/// integer, else [`DEFAULT_MAX_INPUT_BYTES`]. Files are read through it, so a device
+/// (`/dev/zero`) or a huge file is refused instead of filling memory.
+pub fn max_input_bytes() -> u64 {
+    std::env::var("SPOTCAL_MAX_INPUT_BYTES")
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok())
+        .filter(|&v| v > 0)
+        .unwrap_or(DEFAULT_MAX_INPUT_BYTES)
+}
+
+/// Read a whole file, at most [`max_input_bytes`] of it (a larger file is an error).
+pub fn read_bytes(path: &Path) -> Result<Vec<u8>, IoError> {
+    use std::io::Read;
+    let limit = max_input_bytes();
+    let read_err = |source| IoError::Read {
         path: path.to_owned(),
         source,
+    };
+    let file = std::fs::File::open(path).map_err(read_err)?;
+    // A regular file says its size up front; a device or pipe is read up to the cap.
+    if file
+        .metadata()
+        .is_ok_and(|m| m.is_file() && m.len() > limit)
+    {
+        return Err(IoError::TooLarge {
+            path: path.to_owned(),
+            limit,
+        });
+    }
+    let mut bytes = Vec::new();
+    file.take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(read_err)?;
+    if bytes.len() as u64 > limit {
+        return Err(IoError::TooLarge {
+            path: path.to_owned(),
+            limit,
+        });
+    }
+    Ok(bytes)
+}
+
+fn read_text(path: &Path) -> Result<String, IoError> {
+    String::from_utf8(read_bytes(path)?).map_err(|e| IoError::Parse {
+        path: path.to_owned(),
+        message: format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
     })
 }
 
@@ -130,6 +187,70 @@ fn to_value<T: Serialize>(value: &T) -> Value {
     // always serialize (a non-finite number becomes null, which `write_json` rejects);
     // null is only a fallback that cannot be reached.
     serde_json::to_value(value).unwrap_or(Value::Null)
+}
+
+/// Largest magnitude of a length read from a file, mm (100 m: every rig of the contract
+/// fits; squares and products of such numbers stay far from overflow).
+pub(crate) const MAX_MM: f64 = 1.0e5;
+
+/// Largest magnitude of a pixel coordinate read from a file (a 100,000 px image and far
+/// beyond its border).
+pub(crate) const MAX_PX: f64 = 1.0e7;
+
+/// A number from `field` of `path`, finite and within `+-max_abs`.
+pub(crate) fn bounded(path: &Path, field: &str, v: f64, max_abs: f64) -> Result<f64, IoError> {
+    if v.abs() <= max_abs {
+        Ok(v)
+    } else {
+        Err(field_err(
+            path,
+            field,
+            format!("{v} is not a finite number within +-{max_abs:e}"),
+        ))
+    }
+}
+
+/// A covariance matrix from `field` of `path`: finite entries within `+-max_abs`,
+/// symmetric and positive semi-definite (to rounding), since a pose's or a homography's
+/// uncertainty is propagated through it.
+pub(crate) fn check_covariance<const N: usize>(
+    path: &Path,
+    field: &str,
+    m: &spotcal_geometry::nalgebra::SMatrix<f64, N, N>,
+    max_abs: f64,
+) -> Result<(), IoError> {
+    for r in 0..N {
+        for c in 0..N {
+            bounded(path, &format!("{field}[{r}][{c}]"), m[(r, c)], max_abs)?;
+        }
+    }
+    let scale = m.amax().max(f64::MIN_POSITIVE);
+    for r in 0..N {
+        for c in 0..r {
+            if (m[(r, c)] - m[(c, r)]).abs() > 1e-9 * scale {
+                return Err(field_err(
+                    path,
+                    field,
+                    format!(
+                        "not symmetric: [{r}][{c}] = {} but [{c}][{r}] = {}",
+                        m[(r, c)],
+                        m[(c, r)]
+                    ),
+                ));
+            }
+        }
+    }
+    let dm = spotcal_geometry::nalgebra::DMatrix::from_fn(N, N, |r, c| m[(r, c)]);
+    let eig = spotcal_geometry::nalgebra::SymmetricEigen::new(dm).eigenvalues;
+    let min = eig.min();
+    if min < -1e-9 * scale {
+        return Err(field_err(
+            path,
+            field,
+            format!("not positive semi-definite (eigenvalue {min:e})"),
+        ));
+    }
+    Ok(())
 }
 
 fn field_err(path: &Path, field: &str, reason: impl std::fmt::Display) -> IoError {
@@ -187,9 +308,14 @@ pub fn write_json(value: &Value, path: Option<&Path>) -> Result<(), IoError> {
         }),
         None => {
             use std::io::Write;
-            // A closed stdout (e.g. `| head`) is not worth a panic.
-            let _ = std::io::stdout().write_all(text.as_bytes());
-            Ok(())
+            // A failed write (a full disk, a closed pipe) is an error, never a silent exit 0.
+            let mut out = std::io::stdout().lock();
+            out.write_all(text.as_bytes())
+                .and_then(|()| out.flush())
+                .map_err(|source| IoError::Write {
+                    path: PathBuf::from("<stdout>"),
+                    source,
+                })
         }
     }
 }

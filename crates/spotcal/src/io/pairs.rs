@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use spotcal_geometry::nalgebra::Point2;
 
-use super::{IoError, read_json, to_value};
+use super::{IoError, MAX_MM, MAX_PX, bounded, read_json, to_value};
 
 /// Point correspondences of a homography pairs file.
 #[derive(Debug, Clone, PartialEq)]
@@ -57,13 +57,9 @@ impl PairsFile {
         let mut image = Vec::with_capacity(self.pairs.len());
         let mut plane = Vec::with_capacity(self.pairs.len());
         for (i, p) in self.pairs.iter().enumerate() {
-            for (name, v) in [("image", p.image), ("plane", p.plane)] {
-                if v.iter().any(|c| !c.is_finite()) {
-                    return Err(IoError::Field {
-                        path: path.to_owned(),
-                        field: format!("pairs[{i}].{name}"),
-                        reason: "not finite".into(),
-                    });
+            for (name, v, max) in [("image", p.image, MAX_PX), ("plane", p.plane, MAX_MM)] {
+                for (k, c) in v.iter().enumerate() {
+                    bounded(path, &format!("pairs[{i}].{name}[{k}]"), *c, max)?;
                 }
             }
             image.push(Point2::new(p.image[0], p.image[1]));

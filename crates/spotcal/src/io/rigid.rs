@@ -9,7 +9,7 @@ use spotcal_geometry::nalgebra::{Isometry3, Translation3};
 use spotcal_geometry::rotation::rotation_from_matrix;
 
 use super::matrix::{from_rows, rows};
-use super::{IoError, field_err, to_value};
+use super::{IoError, MAX_MM, bounded, field_err, to_value};
 
 /// Rotation matrices in files must be orthonormal to this (max deviation of `R^T R`
 /// from I); they are then projected onto SO(3).
@@ -36,11 +36,11 @@ impl RigidEntry {
     /// projected onto SO(3); errors name `field`.
     pub(super) fn to_isometry(&self, path: &Path, field: &str) -> Result<Isometry3<f64>, IoError> {
         let m = from_rows(&self.rotation);
-        if m.iter()
-            .chain(self.translation.iter())
-            .any(|v| !v.is_finite())
-        {
-            return Err(field_err(path, field, "not finite"));
+        if m.iter().any(|v| !v.is_finite()) {
+            return Err(field_err(path, &format!("{field}.rotation"), "not finite"));
+        }
+        for (k, v) in self.translation.iter().enumerate() {
+            bounded(path, &format!("{field}.translation[{k}]"), *v, MAX_MM)?;
         }
         let rot = rotation_from_matrix(&m, ROTATION_FILE_TOLERANCE)
             .map_err(|e| field_err(path, &format!("{field}.rotation"), e))?;

@@ -159,7 +159,15 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
         .method(method)
         .identify(identify);
     if let Some(p) = &a.intrinsics {
-        cfg = cfg.camera(io::read_intrinsics(p)?);
+        let camera = io::read_intrinsics(p)?;
+        same_size(&camera, &frame).map_err(|e| {
+            Failure::Input(format!(
+                "--intrinsics {}: {e} ({})",
+                p.display(),
+                a.image.display()
+            ))
+        })?;
+        cfg = cfg.camera(camera);
     }
     let cal = calibrate(&spots, &layout, pose, &cfg).map_err(|e| match e {
         // The contract's refusal: the line says `not identified:` first, then where.
@@ -195,6 +203,12 @@ fn run_measure(a: &MeasureArgs) -> Result<(), Failure> {
         let name = path.display().to_string();
         let result = io::read_frame(path)
             .map_err(|e| e.to_string())
+            .and_then(|f| match &cal.camera {
+                Some(c) => same_size(c, &f)
+                    .map(|()| f)
+                    .map_err(|e| format!("the calibration's camera: {e}")),
+                None => Ok(f),
+            })
             .and_then(|f| det.detect(&f).map_err(|e| e.to_string()))
             // The spots' own centre uncertainties are used; 0.01 px where a spot has none.
             .and_then(|spots| measure(&spots, &cal, 0.01).map_err(|e| e.to_string()));
@@ -221,4 +235,22 @@ fn run_measure(a: &MeasureArgs) -> Result<(), Failure> {
     }
     io::write_json(&json!({ "poses": poses }), a.output.as_deref())?;
     Ok(())
+}
+
+/// The camera's image size, when it has one, is the frame's: intrinsics of another
+/// resolution (or another camera) would place every ray wrongly.
+fn same_size(
+    camera: &spotcal::geometry::camera::Camera,
+    frame: &spotcal::spots::Frame,
+) -> Result<(), String> {
+    match camera.image_size {
+        Some([w, h]) if (w as usize, h as usize) != (frame.width(), frame.height()) => {
+            Err(format!(
+                "intrinsics for a {w} x {h} image, the image is {} x {}",
+                frame.width(),
+                frame.height()
+            ))
+        }
+        _ => Ok(()),
+    }
 }
