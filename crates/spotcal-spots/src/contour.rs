@@ -214,6 +214,9 @@ pub(crate) fn trace_contours(
     cells.resize(nx * ny, 0);
     let active = &mut scratch.active;
     active.clear();
+    // Whether any mixed cell lies on the border of the window: open contours can only
+    // start there, and a small spot's window usually has none (pass 2a is then skipped).
+    let mut on_border = false;
     for cy in 0..ny {
         let top = &high[cy * words..(cy + 1) * words];
         let bottom = &high[(cy + 1) * words..(cy + 2) * words];
@@ -252,6 +255,7 @@ pub(crate) fn trace_contours(
                 let c = cy * nx + x;
                 cells[c] = CELL_TABLE[variant];
                 active.push(c);
+                on_border |= x == 0 || x + 1 == nx || cy == 0 || cy + 1 == ny;
             }
         }
     }
@@ -273,17 +277,8 @@ pub(crate) fn trace_contours(
 
     // Pass 2a: open contours start on the border, at an edge of a border cell that lies on
     // the border of the window.
-    for x in 0..nx {
-        tracer.trace_from(x, 0, 0, &mut sink);
-    }
-    for y in 0..ny {
-        tracer.trace_from(nx - 1, y, 1, &mut sink);
-    }
-    for x in (0..nx).rev() {
-        tracer.trace_from(x, ny - 1, 2, &mut sink);
-    }
-    for y in (0..ny).rev() {
-        tracer.trace_from(0, y, 3, &mut sink);
+    if on_border {
+        tracer.trace_open(&mut sink);
     }
 
     // Pass 2b: what is left forms closed loops.
@@ -330,6 +325,24 @@ impl Tracer<'_> {
     ) {
         if self.cells[y * self.nx + x] & (1 << k) != 0 {
             self.trace(x, y, k, sink);
+        }
+    }
+
+    /// The open contours: the chains that start on the window's border, in the order of
+    /// their first edge along the top, right, bottom and left border.
+    fn trace_open(&mut self, sink: &mut impl FnMut(&[Point2<f64>], bool)) {
+        let (nx, ny) = (self.nx, self.ny);
+        for x in 0..nx {
+            self.trace_from(x, 0, 0, sink);
+        }
+        for y in 0..ny {
+            self.trace_from(nx - 1, y, 1, sink);
+        }
+        for x in (0..nx).rev() {
+            self.trace_from(x, ny - 1, 2, sink);
+        }
+        for y in (0..ny).rev() {
+            self.trace_from(0, y, 3, sink);
         }
     }
 
