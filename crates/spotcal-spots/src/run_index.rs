@@ -28,6 +28,12 @@ pub(crate) struct RunIndex {
     /// Entries of row `y` are `entries[row_start[y]..row_start[y + 1]]`.
     row_start: Vec<usize>,
     entries: Vec<Entry>,
+    /// Per row, where the previous query's first run was (an index into `entries`; it
+    /// starts at the row's end, the building's fill pointer, so costs no pass): the next
+    /// query starts its search there. Components are measured in raster order, so the
+    /// windows of consecutive spots overlap and the answer is a step or two away, where
+    /// a binary search over a row of a dense lattice (512 runs) costs ten probes.
+    hint: Vec<usize>,
 }
 
 impl RunIndex {
@@ -72,14 +78,18 @@ impl RunIndex {
                 row.sort_unstable_by_key(|e| e.x0);
             }
         }
-        Self { row_start, entries }
+        Self {
+            row_start,
+            entries,
+            hint: fill,
+        }
     }
 
     /// Call `mark(y, xa, xb)` for every run piece `[xa, xb)` in row `y` inside the
     /// inclusive box `[x0, x1] x [y0, y1]` that belongs to an indexed component other than
     /// `skip`.
     pub(crate) fn for_each_other(
-        &self,
+        &mut self,
         skip: usize,
         [x0, y0, x1, y1]: [usize; 4],
         mut mark: impl FnMut(usize, usize, usize),
@@ -92,15 +102,49 @@ impl RunIndex {
             .take(y1.saturating_add(1).min(rows))
             .skip(y0)
         {
+            if w[0] == w[1] {
+                continue;
+            }
             let row = &self.entries[w[0]..w[1]];
             // First run that ends after x0 (runs are disjoint: x1 is sorted as x0 is).
-            let first = row.partition_point(|e| e.x1 <= x0);
+            let Some(hint) = self.hint.get_mut(y) else {
+                break;
+            };
+            let first = first_ending_after(row, x0, hint.saturating_sub(w[0]));
+            *hint = w[0] + first;
             for e in row[first..].iter().take_while(|e| e.x0 <= x1) {
                 if e.comp != skip {
                     mark(y, e.x0.max(x0), e.x1.min(x1 + 1));
                 }
             }
         }
+    }
+}
+
+/// The number of leading runs of `row` that end at or before `x0` (`row` is sorted by
+/// `x1`), found by galloping from `hint` in the direction of the answer: O(log distance)
+/// probes instead of O(log runs). Any `hint` gives the same answer.
+fn first_ending_after(row: &[Entry], x0: usize, hint: usize) -> usize {
+    let before = |e: &Entry| e.x1 <= x0;
+    let h = hint.min(row.len());
+    if row.get(h).is_some_and(before) {
+        // The answer is in (h, len]: double the step while the probe is still before.
+        let (mut lo, mut step) = (h + 1, 1);
+        while lo + step <= row.len() && before(&row[lo + step - 1]) {
+            lo += step;
+            step *= 2;
+        }
+        let hi = (lo + step - 1).min(row.len());
+        lo + row[lo..hi].partition_point(before)
+    } else {
+        // The answer is in [0, h]: the same towards the start.
+        let (mut hi, mut step) = (h, 1);
+        while hi >= step && !before(&row[hi - step]) {
+            hi -= step;
+            step *= 2;
+        }
+        let lo = if hi >= step { hi - step + 1 } else { 0 };
+        lo + row[lo..hi].partition_point(before)
     }
 }
 
@@ -127,6 +171,27 @@ mod tests {
         })
     }
 
+    /// The galloping search agrees with a binary search from every hint.
+    #[test]
+    fn first_ending_after_matches_partition_point() {
+        let row: Vec<Entry> = (0..37)
+            .map(|i| Entry {
+                x0: 3 * i,
+                x1: 3 * i + 2,
+                comp: i,
+            })
+            .collect();
+        for len in [0, 1, 2, 5, 37] {
+            let row = &row[..len];
+            for x0 in 0..120 {
+                let want = row.partition_point(|e| e.x1 <= x0);
+                for hint in 0..len + 3 {
+                    assert_eq!(first_ending_after(row, x0, hint), want, "{len} {x0} {hint}");
+                }
+            }
+        }
+    }
+
     /// The index marks exactly what a scan over every other component would.
     #[test]
     fn marks_the_same_pixels_as_a_scan_of_every_component() {
@@ -137,7 +202,7 @@ mod tests {
             "###..#...#",
             "....##..#.",
         ]);
-        let index = RunIndex::new(&comps, 5);
+        let mut index = RunIndex::new(&comps, 5);
         for skip in 0..comps.len() {
             for bbox in [[0, 0, 9, 4], [2, 1, 6, 3], [9, 0, 9, 4], [3, 2, 3, 2]] {
                 let mut got = Vec::new();

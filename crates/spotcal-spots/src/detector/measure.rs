@@ -64,7 +64,7 @@ impl<'a> Window<'a> {
     /// are written into `values` and `class`.
     fn around<T: Pixel>(
         view: &FrameView<'_, T>,
-        index: &RunIndex,
+        index: &mut RunIndex,
         (c, idx): (&Component, usize),
         margin: usize,
         values: &'a mut Vec<f64>,
@@ -78,11 +78,11 @@ impl<'a> Window<'a> {
         class.resize(ww * wh, Class::Free);
         index.for_each_other(idx, [x0, y0, x1, y1], |y, xa, xb| {
             let row = (y - y0) * ww;
-            class[row + xa - x0..row + xb - x0].fill(Class::Other);
+            mark(class, row + xa - x0..row + xb - x0, Class::Other);
         });
         for r in &c.runs {
             let row = (r.y - y0) * ww;
-            class[row + r.x0 - x0..row + r.x1 - x0].fill(Class::Own);
+            mark(class, row + r.x0 - x0..row + r.x1 - x0, Class::Own);
         }
         values.clear();
         for y in y0..=y1 {
@@ -105,6 +105,17 @@ impl<'a> Window<'a> {
     #[inline]
     fn excluded(&self, i: usize) -> bool {
         self.class[i] == Class::Other
+    }
+}
+
+/// Set `class[range]` to `k`. A one-pixel run (every run of a lattice of tiny spots) is
+/// one store: `fill` calls `memset`, which cost more than the rest of the marking.
+#[inline]
+fn mark(class: &mut [Class], range: std::ops::Range<usize>, k: Class) {
+    if range.len() == 1 {
+        class[range.start] = k;
+    } else {
+        class[range].fill(k);
     }
 }
 
@@ -376,7 +387,7 @@ pub(crate) fn half_level_outline(
 pub(super) fn measure<T: Pixel>(
     view: &FrameView<'_, T>,
     bg: &Background,
-    index: &RunIndex,
+    index: &mut RunIndex,
     (comps, idx): (&[Component], usize),
     cfg: &DetectorConfig,
     scratch: &mut Scratch,

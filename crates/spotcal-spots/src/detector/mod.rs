@@ -128,11 +128,11 @@ impl Detector {
                 None => comps.push(c),
             }
         }
-        let index = RunIndex::new(&comps, view.height());
+        let mut index = RunIndex::new(&comps, view.height());
         let mut scratch = Scratch::default();
         let mut spots = Vec::new();
         for i in 0..comps.len() {
-            let Some(spot) = measure(view, &bg, &index, (&comps, i), cfg, &mut scratch) else {
+            let Some(spot) = measure(view, &bg, &mut index, (&comps, i), cfg, &mut scratch) else {
                 continue;
             };
             if cfg.reject_border && spot.touches_border {
