@@ -149,12 +149,19 @@ pub fn iso_contours(
     origin: Point2<f64>,
 ) -> Vec<Contour> {
     let mut contours = Vec::new();
+    if width.checked_mul(height) != Some(values.len()) {
+        return contours;
+    }
     trace_contours(
         values,
-        width,
-        height,
+        Placement {
+            width,
+            height,
+            stride: width,
+            offset: [0, 0],
+            origin,
+        },
         level,
-        origin,
         &mut ContourScratch::default(),
         |points, closed| {
             contours.push(Contour {
@@ -176,20 +183,58 @@ pub(crate) struct ContourScratch {
     points: Vec<Point2<f64>>,
 }
 
+/// Which samples [`trace_contours`] traces: the block of `width` x `height` samples at
+/// sample `offset` (x, y) of a row-major grid of rows of `stride` samples, whose sample
+/// (0, 0) is at `origin`. Points are computed from the grid's edge indices, so a block
+/// around every sample `>= level` (with a one-sample margin of low samples, or the grid's
+/// own border) gives the very points, bit for bit, and in the same order, as the whole
+/// grid: outside such a block no cell has a high corner.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Placement {
+    pub width: usize,
+    pub height: usize,
+    pub stride: usize,
+    pub offset: [usize; 2],
+    pub origin: Point2<f64>,
+}
+
+impl Placement {
+    /// Index of the block's first sample, if the block lies within `len` samples.
+    fn start(&self, len: usize) -> Option<usize> {
+        let start = self.offset[1]
+            .checked_mul(self.stride)?
+            .checked_add(self.offset[0])?;
+        let end = (self.height.checked_sub(1)?)
+            .checked_mul(self.stride)?
+            .checked_add(start)?
+            .checked_add(self.width)?;
+        (self.offset[0].checked_add(self.width)? <= self.stride && end <= len).then_some(start)
+    }
+}
+
 /// The work of [`iso_contours`], with its buffers in `scratch`: `sink(points, closed)`
 /// receives each contour, in the order [`iso_contours`] returns them.
 pub(crate) fn trace_contours(
     values: &[f64],
-    width: usize,
-    height: usize,
+    place: Placement,
     level: f64,
-    origin: Point2<f64>,
     scratch: &mut ContourScratch,
     mut sink: impl FnMut(&[Point2<f64>], bool),
 ) {
-    if width < 2 || height < 2 || width.checked_mul(height) != Some(values.len()) {
+    let Placement {
+        width,
+        height,
+        stride,
+        offset,
+        origin,
+    } = place;
+    if width < 2 || height < 2 {
         return;
     }
+    // From here on sample (x, y) of the block is `values[y * stride + x]`.
+    let Some(values) = place.start(values.len()).map(|start| &values[start..]) else {
+        return;
+    };
     let nx = width - 1;
     let ny = height - 1;
 
@@ -198,7 +243,8 @@ pub(crate) fn trace_contours(
     let high = &mut scratch.high;
     high.clear();
     high.resize(words * height, 0);
-    for (row, bits) in values.chunks_exact(width).zip(high.chunks_exact_mut(words)) {
+    let rows = (0..height).map(|y| &values[y * stride..y * stride + width]);
+    for (row, bits) in rows.zip(high.chunks_exact_mut(words)) {
         for (chunk, word) in row.chunks(64).zip(bits.iter_mut()) {
             *word = chunk
                 .iter()
@@ -242,7 +288,7 @@ pub(crate) fn trace_contours(
                 let case = bit(tl) | (bit(tr) << 1) | (bit(br) << 2) | (bit(bl) << 3);
                 let x = first + i;
                 let variant = if case == 5 || case == 10 {
-                    let (r0, r1) = (cy * width + x, (cy + 1) * width + x);
+                    let (r0, r1) = (cy * stride + x, (cy + 1) * stride + x);
                     let mean = 0.25 * (values[r0] + values[r0 + 1] + values[r1] + values[r1 + 1]);
                     match (case, mean >= level) {
                         (5, true) => 16,
@@ -266,11 +312,12 @@ pub(crate) fn trace_contours(
 
     let mut tracer = Tracer {
         values,
-        width,
+        stride,
         nx,
         ny,
         level,
         origin,
+        offset,
         cells,
         buffer: std::mem::take(&mut scratch.points),
     };
@@ -301,12 +348,15 @@ pub(crate) fn trace_contours(
 /// State of the segment walk: the samples and the cell table, whose start bits are cleared as
 /// segments are used, and a buffer for the points of the current polyline.
 struct Tracer<'a> {
+    /// From the block's first sample on, rows `stride` apart.
     values: &'a [f64],
-    width: usize,
+    stride: usize,
     nx: usize,
     ny: usize,
     level: f64,
     origin: Point2<f64>,
+    /// [`Placement::offset`].
+    offset: [usize; 2],
     cells: Vec<u16>,
     buffer: Vec<Point2<f64>>,
 }
@@ -399,14 +449,15 @@ impl Tracer<'_> {
             2 => (x, y + 1, true),
             _ => (x, y, false),
         };
-        let i = ey * self.width + ex;
+        let i = ey * self.stride + ex;
         let v0 = self.values[i];
+        let (gx, gy) = ((ex + self.offset[0]) as f64, (ey + self.offset[1]) as f64);
         if horizontal {
             let t = fraction(v0, self.values[i + 1], self.level);
-            Point2::new(self.origin.x + (ex as f64 + t), self.origin.y + ey as f64)
+            Point2::new(self.origin.x + (gx + t), self.origin.y + gy)
         } else {
-            let t = fraction(v0, self.values[i + self.width], self.level);
-            Point2::new(self.origin.x + ex as f64, self.origin.y + (ey as f64 + t))
+            let t = fraction(v0, self.values[i + self.stride], self.level);
+            Point2::new(self.origin.x + gx, self.origin.y + (gy + t))
         }
     }
 }

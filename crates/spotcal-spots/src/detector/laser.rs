@@ -12,6 +12,7 @@ use nalgebra::Point2;
 use super::DetectorConfig;
 use super::LaserConfig;
 use crate::background::{Background, median};
+use crate::contour::Placement;
 use crate::frame::{FrameView, Pixel};
 use crate::spot::{CentreMethod, Spot};
 
@@ -121,10 +122,14 @@ pub(super) fn detect<T: Pixel>(
         }
         super::half_level_outline(
             &sub,
-            ww,
-            wh,
+            Placement {
+                width: ww,
+                height: wh,
+                stride: ww,
+                offset: [0, 0],
+                origin: Point2::new(x0 as f64, y0 as f64),
+            },
             0.5 * amplitude,
-            Point2::new(x0 as f64, y0 as f64),
             &mut super::Outline::default(),
         )
     } else {

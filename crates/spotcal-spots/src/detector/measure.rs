@@ -7,7 +7,7 @@ use nalgebra::Point2;
 use super::config::{CentreChoice, DetectorConfig};
 use crate::background::{Background, median};
 use crate::components::Component;
-use crate::contour::{ContourScratch, trace_contours};
+use crate::contour::{ContourScratch, Placement, trace_contours};
 use crate::disc_fit::{DiscFit, DiscStart, Samples, fit_disc};
 use crate::ellipse::{Ellipse, fit_ellipse};
 use crate::frame::{FrameView, Pixel};
@@ -341,6 +341,45 @@ fn fit_centre<T: Pixel>(win: &Window, start: &FitStart, s: &mut Samples) -> Opti
     .filter(plausible)
 }
 
+/// Write into `sub` the window's samples for the outline (background-subtracted, 0 on
+/// other components) and return the part of it that can hold the outline: the box of the
+/// samples `>= level` grown by one sample (clipped to the window). Outside it every cell
+/// has four low corners and carries no contour, so the tracer, told where the block lies,
+/// gives what it gives on the whole window, while a tiny spot's 9 x 9 window shrinks to
+/// 3 x 3 for it. No sample high: an empty block (no contour).
+fn contour_samples(win: &Window, background: f64, level: f64, sub: &mut Vec<f64>) -> Placement {
+    let (mut bx0, mut by0, mut bx1, mut by1) = (usize::MAX, usize::MAX, 0, 0);
+    sub.clear();
+    sub.extend(win.values.iter().zip(win.class).map(|(v, &k)| {
+        if k == Class::Other {
+            0.0
+        } else {
+            v - background
+        }
+    }));
+    for (yy, row) in sub.chunks_exact(win.ww).enumerate() {
+        if let Some(first) = row.iter().position(|&s| s >= level) {
+            let last = row.iter().rposition(|&s| s >= level).unwrap_or(first);
+            (bx0, bx1) = (bx0.min(first), bx1.max(last));
+            (by0, by1) = (by0.min(yy), yy);
+        }
+    }
+    let mut place = Placement {
+        width: 0,
+        height: 0,
+        stride: win.ww,
+        offset: [0, 0],
+        origin: Point2::new(win.x0 as f64, win.y0 as f64),
+    };
+    if bx0 != usize::MAX {
+        let (bx0, by0) = (bx0.saturating_sub(1), by0.saturating_sub(1));
+        let (bx1, by1) = ((bx1 + 1).min(win.ww - 1), (by1 + 1).min(win.wh - 1));
+        (place.width, place.height) = (bx1 - bx0 + 1, by1 - by0 + 1);
+        place.offset = [bx0, by0];
+    }
+    place
+}
+
 /// Buffers of [`half_level_outline`]: the contour tracer's, and the best contour so far.
 #[derive(Debug, Default)]
 pub(crate) struct Outline {
@@ -353,31 +392,21 @@ pub(crate) struct Outline {
 /// [`crate::contour::iso_contours`]), with the ellipse fitted to it.
 pub(crate) fn half_level_outline(
     values: &[f64],
-    width: usize,
-    height: usize,
+    place: Placement,
     level: f64,
-    origin: Point2<f64>,
     scratch: &mut Outline,
 ) -> (Vec<Point2<f64>>, Option<Ellipse>) {
     let Outline { contours, best } = scratch;
     best.clear();
     let mut best_key = None;
-    trace_contours(
-        values,
-        width,
-        height,
-        level,
-        origin,
-        contours,
-        |points, closed| {
-            let key = Some((closed, points.len()));
-            if key >= best_key {
-                best_key = key;
-                best.clear();
-                best.extend_from_slice(points);
-            }
-        },
-    );
+    trace_contours(values, place, level, contours, |points, closed| {
+        let key = Some((closed, points.len()));
+        if key >= best_key {
+            best_key = key;
+            best.clear();
+            best.extend_from_slice(points);
+        }
+    });
     let ellipse = fit_ellipse(best).ok();
     (best.clone(), ellipse)
 }
@@ -456,22 +485,8 @@ pub(super) fn measure<T: Pixel>(
     let background = fit.as_ref().map_or(local_bg, |f| f.background);
     let (contour, ellipse) = if cfg.contours {
         let level = 0.5 * amplitude;
-        sub.clear();
-        sub.extend(win.values.iter().zip(win.class).map(|(v, &k)| {
-            if k == Class::Other {
-                0.0
-            } else {
-                v - background
-            }
-        }));
-        half_level_outline(
-            sub,
-            win.ww,
-            win.wh,
-            level,
-            Point2::new(win.x0 as f64, win.y0 as f64),
-            outline,
-        )
+        let place = contour_samples(&win, background, level, sub);
+        half_level_outline(sub, place, level, outline)
     } else {
         (Vec::new(), None)
     };
