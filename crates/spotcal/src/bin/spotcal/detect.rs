@@ -8,7 +8,7 @@ use serde_json::json;
 use spotcal::io;
 use spotcal::spots::{Detector, DetectorConfig, LaserConfig, Polarity, Threshold};
 
-use crate::Failure;
+use super::Failure;
 
 #[derive(Clone, Copy, ValueEnum)]
 pub(crate) enum PolarityArg {

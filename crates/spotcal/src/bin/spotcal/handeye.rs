@@ -7,7 +7,7 @@ use serde_json::json;
 use spotcal::handeye::{HandEyeConfig, HandEyeError, ResidualFrame, calibrate};
 use spotcal::io;
 
-use crate::Failure;
+use super::Failure;
 
 #[derive(Clone, Copy, ValueEnum)]
 pub(crate) enum Method {

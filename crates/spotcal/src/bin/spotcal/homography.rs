@@ -9,7 +9,7 @@ use serde_json::json;
 use spotcal::geometry::homography::{self, MlConfig, MsacConfig};
 use spotcal::io;
 
-use crate::{Failure, geometry_failure};
+use super::{Failure, geometry_failure};
 
 #[derive(Clone, Copy, ValueEnum)]
 pub(crate) enum Method {

@@ -6,7 +6,7 @@ use clap::{Subcommand, ValueEnum};
 use spotcal::io;
 use spotcal::laser::{CalibrationConfig, LaserError, OutlierRule, calibrate};
 
-use crate::Failure;
+use super::Failure;
 
 /// Laser eye-to-hand-workspace calibration (Hu & Chang 2012).
 #[derive(Subcommand)]

@@ -18,7 +18,7 @@ use clap::{Parser, Subcommand};
 /// Single-camera planar metrology and camera-aided robot calibration.
 #[derive(Parser)]
 #[command(name = "spotcal", version, about, allow_negative_numbers = true)]
-struct Cli {
+pub(crate) struct Cli {
     #[command(subcommand)]
     command: Command,
 }
@@ -81,11 +81,7 @@ fn main() -> ExitCode {
                 eprint!("{e}");
                 return ExitCode::from(2);
             }
-            // One line: clap's message up to its usage block, folded.
-            let text = e.to_string();
-            let head = text.split("\n\n").next().unwrap_or("invalid arguments");
-            let line = head.split_whitespace().collect::<Vec<_>>().join(" ");
-            eprintln!("spotcal: {}", line.trim_start_matches("error: "));
+            eprintln!("spotcal: {}", one_line(&e));
             return ExitCode::from(2);
         }
     };
@@ -107,5 +103,23 @@ fn main() -> ExitCode {
             eprintln!("spotcal: {msg}");
             ExitCode::from(1)
         }
+    }
+}
+
+/// A clap error as the contract's one line: the offending option first when clap names
+/// one (`--noise: invalid value ...`), then clap's message up to its usage block, folded.
+fn one_line(e: &clap::Error) -> String {
+    use clap::error::{ContextKind, ContextValue};
+    let text = e.to_string();
+    let head = text.split("\n\n").next().unwrap_or("invalid arguments");
+    let line = head.split_whitespace().collect::<Vec<_>>().join(" ");
+    let line = line.trim_start_matches("error: ");
+    match e.get(ContextKind::InvalidArg) {
+        Some(ContextValue::String(arg)) => {
+            // `--pose <A,B,PHI>` -> `--pose`.
+            let name = arg.split_whitespace().next().unwrap_or(arg);
+            format!("{name}: {line}")
+        }
+        _ => line.to_owned(),
     }
 }

@@ -11,7 +11,7 @@ use spotcal::planar::{
 };
 use spotcal::spots::{Detector, DetectorConfig, Polarity};
 
-use crate::Failure;
+use super::Failure;
 
 /// Planar pose measurement of the PDTPM with an LED plate (Neumayr et al. 2011).
 #[derive(Subcommand)]
