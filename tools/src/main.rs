@@ -1,5 +1,7 @@
 //! `spotcal-tools`: synthetic data for spotcal (see `../shared/cli-contract.md`).
 
+mod args;
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -12,7 +14,7 @@ use spotcal_tools::plane_scene::PlaneScene;
 
 /// Synthetic data, noise studies and the demo of spotcal.
 #[derive(Parser)]
-#[command(name = "spotcal-tools", version, about)]
+#[command(name = "spotcal-tools", version, about, allow_negative_numbers = true)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -43,9 +45,10 @@ enum Command {
 }
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 struct PdtpmMeasurementsArgs {
-    /// Measured poses.
-    #[arg(long, default_value_t = 40)]
+    /// Measured poses, 1 to 100000 (`spotcal pdtpm calibrate` needs at least 7).
+    #[arg(long, default_value_t = 40, value_parser = args::count(args::MEASUREMENT_POSES))]
     poses: usize,
     /// Seed (ChaCha8).
     #[arg(long, default_value_t = 1)]
@@ -89,12 +92,13 @@ fn pdtpm_measurements(a: &PdtpmMeasurementsArgs) -> Result<(), String> {
 }
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 struct PdtpmStudyArgs {
-    /// Trials (each a new true geometry).
-    #[arg(long, default_value_t = 20)]
+    /// Trials (each a new true geometry), 1 to 1000; trials x poses at most 10000.
+    #[arg(long, default_value_t = 20, value_parser = args::count(args::PDTPM_TRIALS))]
     trials: usize,
-    /// Measured poses per calibration.
-    #[arg(long, default_value_t = 40)]
+    /// Measured poses per calibration, 7 to 1000; trials x poses at most 10000.
+    #[arg(long, default_value_t = 40, value_parser = args::count(args::PDTPM_POSES))]
     poses: usize,
     /// Seed (ChaCha8).
     #[arg(long, default_value_t = 1)]
@@ -106,8 +110,15 @@ struct PdtpmStudyArgs {
 
 fn study_pdtpm(a: &PdtpmStudyArgs) -> Result<(), String> {
     use spotcal_tools::pdtpm_sim;
-    if a.trials == 0 || a.poses < 7 {
-        return Err("--trials >= 1 and --poses >= 7".into());
+    // Each trial picks its poses greedily from 10x as many candidates: the work grows
+    // with trials x poses (and more), so bound the product as well as each count.
+    if a.trials.saturating_mul(a.poses) > args::PDTPM_WORK {
+        return Err(format!(
+            "--trials: {} trials x {} poses is more than {}: fewer trials or poses",
+            a.trials,
+            a.poses,
+            args::PDTPM_WORK
+        ));
     }
     let rows = pdtpm_sim::run(a.seed, a.trials, a.poses)?;
     pdtpm_sim::write(&rows, &a.out)?;
@@ -135,15 +146,16 @@ fn study_pdtpm(a: &PdtpmStudyArgs) -> Result<(), String> {
 }
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 struct DemoArgs {
     /// Seed (ChaCha8).
     #[arg(long, default_value_t = 2011)]
     seed: u64,
-    /// Measured poses for the kinematic calibration.
-    #[arg(long, default_value_t = 40)]
+    /// Measured poses for the kinematic calibration, 7 to 1000 (each one rendered).
+    #[arg(long, default_value_t = 40, value_parser = args::count(args::DEMO_POSES))]
     poses: usize,
-    /// Held-out poses for the accuracy table.
-    #[arg(long, default_value_t = 30)]
+    /// Held-out poses for the accuracy table, 1 to 100000.
+    #[arg(long, default_value_t = 30, value_parser = args::count(args::DEMO_HELD_OUT))]
     held_out: usize,
     /// Do not write the rendered images.
     #[arg(long)]
@@ -155,9 +167,6 @@ struct DemoArgs {
 
 fn demo(a: &DemoArgs) -> Result<(), String> {
     use spotcal_tools::demo;
-    if a.poses < 7 || a.held_out == 0 {
-        return Err("--poses >= 7 and --held-out >= 1".into());
-    }
     let mut cfg = demo::DemoConfig::default();
     cfg.seed = a.seed;
     cfg.poses = a.poses;
@@ -184,12 +193,20 @@ enum NoiseStudy {
 }
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 struct LaserStudyArgs {
-    /// Trials per noise level (and per sample count).
-    #[arg(long, default_value_t = 100)]
+    /// Trials per noise level (and per sample count), 1 to 10000; levels x trials at
+    /// most 1000000.
+    #[arg(long, default_value_t = 100, value_parser = args::count(args::LASER_TRIALS))]
     trials: usize,
-    /// Noise levels FROM:TO:STEP, px per coordinate (figure 6).
-    #[arg(long, default_value = "0:1:0.1", value_name = "FROM:TO:STEP")]
+    /// Noise levels FROM:TO:STEP, px per coordinate (figure 6): 0 <= FROM <= TO <= 1000,
+    /// STEP > 0, at most 1000 levels.
+    #[arg(
+        long,
+        default_value = "0:1:0.1",
+        value_name = "FROM:TO:STEP",
+        allow_hyphen_values = true
+    )]
     noise: String,
     /// Skip figure 7 (error vs number of samples).
     #[arg(long)]
@@ -202,32 +219,20 @@ struct LaserStudyArgs {
     out: PathBuf,
 }
 
-fn parse_range(s: &str) -> Result<(f64, f64, f64), String> {
-    let v: Vec<f64> = s
-        .split(':')
-        .map(|p| {
-            p.trim()
-                .parse::<f64>()
-                .map_err(|e| format!("--noise {s}: {e}"))
-        })
-        .collect::<Result<_, _>>()?;
-    match v[..] {
-        [a, b, c] if a.is_finite() && b.is_finite() && c > 0.0 && b >= a && a >= 0.0 => {
-            Ok((a, b, c))
-        }
-        _ => Err(format!(
-            "--noise {s}: expected FROM:TO:STEP with 0 <= FROM <= TO and STEP > 0"
-        )),
-    }
-}
-
 fn noise_study(cmd: &NoiseStudy) -> Result<(), String> {
     use spotcal_tools::laser_study::{self, Sweep};
     let NoiseStudy::Laser(a) = cmd;
-    if a.trials == 0 {
-        return Err("--trials must be at least 1".into());
+    let range = args::noise_range(&a.noise)?;
+    // One job per (level, trial) is allocated up front: bound the product too. Figure 7
+    // has 10 sample counts, never more than the levels' bound.
+    let levels = args::noise_levels(range).max(10);
+    if levels.saturating_mul(a.trials) > args::LASER_JOBS {
+        return Err(format!(
+            "--trials: {} trials x {levels} levels is more than {} trials in all",
+            a.trials,
+            args::LASER_JOBS
+        ));
     }
-    let range = parse_range(&a.noise)?;
     let mut runs = vec![(
         Sweep::Noise,
         "fig6",
@@ -258,9 +263,10 @@ fn noise_study(cmd: &NoiseStudy) -> Result<(), String> {
 }
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 struct LaserSamplesArgs {
-    /// Hand orientations (10 samples each).
-    #[arg(long, default_value_t = 5)]
+    /// Hand orientations (10 samples each), 1 to 1000.
+    #[arg(long, default_value_t = 5, value_parser = args::count(args::ORIENTATIONS))]
     orientations: usize,
     /// Pixel noise per coordinate, px.
     #[arg(long, default_value_t = 0.5)]
@@ -276,7 +282,7 @@ struct LaserSamplesArgs {
 fn laser_samples(a: &LaserSamplesArgs) -> Result<(), String> {
     use spotcal_tools::laser_scene;
     if !(a.noise >= 0.0) || !a.noise.is_finite() {
-        return Err(format!("--noise must be finite and >= 0, got {}", a.noise));
+        return Err(format!("--noise: must be finite and >= 0, got {}", a.noise));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
     let camera = laser_scene::paper_camera()?;
@@ -298,9 +304,10 @@ fn laser_samples(a: &LaserSamplesArgs) -> Result<(), String> {
 }
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 struct StudyArgs {
-    /// Repetitions per table.
-    #[arg(long, default_value_t = 50)]
+    /// Repetitions per table, 1 to 1000.
+    #[arg(long, default_value_t = 50, value_parser = args::count(args::PLANAR_TRIALS))]
     trials: usize,
     /// Seed (ChaCha8).
     #[arg(long, default_value_t = 1)]
@@ -370,8 +377,8 @@ struct LedArgs {
     /// Bit depth of the output: 8 or 16 (16-bit values are the 8-bit ones x 257).
     #[arg(long, default_value_t = 8)]
     bit_depth: u32,
-    /// Number of stray bright spots (reflections).
-    #[arg(long, default_value_t = 0)]
+    /// Number of stray bright spots (reflections), 0 to 100000.
+    #[arg(long, default_value_t = 0, value_parser = args::count(args::STRAYS))]
     strays: usize,
     /// Lens distortion k1,k2,p1,p2[,k3] (OpenCV order); none by default.
     #[arg(long, allow_hyphen_values = true, value_name = "K1,K2,P1,P2[,K3]")]
@@ -471,9 +478,10 @@ fn render_leds(a: &LedArgs) -> Result<(), String> {
 }
 
 #[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
 struct PairsArgs {
-    /// Number of points.
-    #[arg(long, default_value_t = 7)]
+    /// Number of points, 4 to 100000.
+    #[arg(long, default_value_t = 7, value_parser = args::count(args::PAIRS))]
     n: usize,
     /// Pixel noise per coordinate, px.
     #[arg(long, default_value_t = 0.5)]
@@ -502,6 +510,19 @@ struct PairsArgs {
 }
 
 fn homography_pairs(a: &PairsArgs) -> Result<(), String> {
+    // NaN noise or field would write `null` pixels; check before sampling.
+    if !(a.sigma >= 0.0 && a.sigma <= 1e3) {
+        return Err(format!("--sigma: {}: must be from 0 to 1000 px", a.sigma));
+    }
+    if !(a.field > 0.0 && a.field <= 1e5) {
+        return Err(format!("--field: {}: must be > 0 and <= 1e5 mm", a.field));
+    }
+    if !(a.tilt_deg.abs() < 90.0) {
+        return Err(format!(
+            "--tilt-deg: {:e}: must be within (-90, 90)",
+            a.tilt_deg
+        ));
+    }
     let scene = PlaneScene::tilted(a.focal, 1024, 768, a.distance, a.tilt_deg.to_radians())
         .map_err(|e| e.to_string())?;
     let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
@@ -526,9 +547,23 @@ fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
-            let code = if e.use_stderr() { 2 } else { 0 };
-            let _ = e.print();
-            return ExitCode::from(code);
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
+                print!("{e}");
+                return ExitCode::SUCCESS;
+            }
+            if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                // `spotcal-tools` or `noise-study` alone: one line, with the usage.
+                let text = e.to_string();
+                let usage = text
+                    .lines()
+                    .find_map(|l| l.trim().strip_prefix("Usage: "))
+                    .unwrap_or("spotcal-tools <COMMAND>");
+                eprintln!("spotcal-tools: a subcommand is required: {usage} (see --help)");
+                return ExitCode::from(2);
+            }
+            eprintln!("spotcal-tools: {}", args::clap_error_line(&e));
+            return ExitCode::from(2);
         }
     };
     let result = match &cli.command {

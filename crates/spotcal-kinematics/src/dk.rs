@@ -19,6 +19,11 @@ use crate::{KinematicsError, Result};
 /// `|gamma / rho|` within this of 1 is a double root: one solution is returned.
 pub const DOUBLE_ROOT_TOLERANCE: f64 = 1e-12;
 
+/// A solution's nut points must lie on their rails to this, relative to the magnitude of
+/// the terms (mm per mm): rounding leaves ~1e-15, a breakdown (overflow, cancellation)
+/// far more. Solutions beyond it are refused ([`KinematicsError::InaccurateSolution`]).
+pub const RESIDUAL_TOLERANCE: f64 = 1e-9;
+
 /// Which root of `alpha cos phi + beta sin phi = gamma`: `phi = atan2(beta, alpha) +
 /// sign * acos(gamma / rho)`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -132,6 +137,9 @@ pub(crate) struct Reduced {
     /// Rows of `(N^T N)^-1 N^T`, the least-squares solver of `N X = rhs` (None: the
     /// normals are parallel).
     solver: Option<[[f64; 3]; 2]>,
+    /// The rails' unit normals (x and y components): the check of a solution.
+    nx: [f64; 3],
+    ny: [f64; 3],
     a: [f64; 3],
     b: [f64; 3],
     d: [f64; 3],
@@ -175,6 +183,8 @@ pub(crate) fn reduce(geometry: &Geometry, q: &[f64; 3]) -> Result<Reduced> {
         alpha: dot(&w, &a),
         beta: dot(&w, &b),
         gamma: dot(&w, &d),
+        nx,
+        ny,
         a,
         b,
         d,
@@ -182,6 +192,14 @@ pub(crate) fn reduce(geometry: &Geometry, q: &[f64; 3]) -> Result<Reduced> {
 }
 
 impl Reduced {
+    /// The largest `|a_k|, |b_k|`, mm: how far a unit-circle error moves a nut point.
+    fn magnitude(&self) -> f64 {
+        self.a
+            .iter()
+            .chain(&self.b)
+            .fold(1.0f64, |m, v| m.max(v.abs()))
+    }
+
     /// `|gamma| / rho` (1 at a direct-kinematic singularity, > 1 unreachable).
     pub(crate) fn ratio(&self) -> f64 {
         self.gamma.abs() / self.alpha.hypot(self.beta)
@@ -208,6 +226,27 @@ impl Reduced {
                 reason: format!("non-finite pose ({ta}, {tb}, {phi})"),
             });
         }
+        // Verify before returning: (c, s) on the unit circle and every nut point on its
+        // rail (the inverse kinematics of the pose then gives these joint values back).
+        // A guard behind `crate::limits`: readings of 1e300 once squared to infinity and
+        // gave a "pose" at the origin that satisfied nothing.
+        let mut residual = (c * c + s * s - 1.0).abs() * self.magnitude();
+        let mut size = 1.0f64;
+        for (k, r) in rhs.iter().enumerate() {
+            let nx_k = self.nx[k] * x0 + self.ny[k] * x1;
+            residual = residual.max((nx_k - r).abs());
+            size = size
+                .max((self.a[k] * c).abs() + (self.b[k] * s).abs())
+                .max(self.d[k].abs())
+                .max(nx_k.abs());
+        }
+        let tolerance = RESIDUAL_TOLERANCE * size;
+        if !(residual <= tolerance) {
+            return Err(KinematicsError::InaccurateSolution {
+                residual,
+                tolerance,
+            });
+        }
         Ok(DkSolution {
             pose: PlanarPose { a: ta, b: tb, phi },
             mode,
@@ -230,9 +269,14 @@ pub fn orientation_equation(geometry: &Geometry, q: &[f64; 3]) -> Result<[f64; 3
 /// Every real direct-kinematic solution for joint values `q` (mm along the fixed edges):
 /// two, one at a singularity, none when unreachable.
 ///
+/// Every solution returned is verified: its nut points lie on their rails (so the
+/// inverse kinematics of the pose gives `q` back).
+///
 /// # Errors
-/// [`KinematicsError::NonFinite`] for non-finite input; [`KinematicsError::Degenerate`]
-/// if the geometry's rails are parallel.
+/// [`KinematicsError::NonFinite`] for non-finite input; [`KinematicsError::OutOfRange`]
+/// for `|q| > `[`crate::limits::MAX_JOINT`]; [`KinematicsError::Degenerate`] if the
+/// geometry's rails are parallel; [`KinematicsError::InaccurateSolution`] if a root
+/// fails the check.
 pub fn direct_q(geometry: &Geometry, q: &[f64; 3]) -> Result<DkSolutions> {
     if let Some(i) = q.iter().position(|v| !v.is_finite()) {
         return Err(KinematicsError::NonFinite {
@@ -240,9 +284,27 @@ pub fn direct_q(geometry: &Geometry, q: &[f64; 3]) -> Result<DkSolutions> {
             index: i,
         });
     }
+    // Beyond the limits the roots drift to infinity, where the rails turn parallel to
+    // their edges: a "solution" there satisfies the loop equations to rounding but has
+    // no inverse kinematics.
+    if let Some(i) = q
+        .iter()
+        .position(|v| !(v.abs() <= crate::limits::MAX_JOINT))
+    {
+        return Err(KinematicsError::OutOfRange {
+            field: format!("q[{i}]"),
+            value: q[i],
+            range: "|q| <= 1e6 mm (crate::limits::MAX_JOINT)".into(),
+        });
+    }
     let red = reduce(geometry, q)?;
-    // sqrt instead of hypot: these are far from overflow, and hypot costs ~10 ns.
-    let rho = (red.alpha * red.alpha + red.beta * red.beta).sqrt();
+    // sqrt instead of hypot: hypot costs ~10 ns. Within `crate::limits` the squares are
+    // far from overflow; beyond (or for tiny values) fall back to the scaled hypot, so
+    // that no finite input squares to infinity.
+    let mut rho = (red.alpha * red.alpha + red.beta * red.beta).sqrt();
+    if !(rho.is_finite() && rho > 1e-100) {
+        rho = red.alpha.hypot(red.beta);
+    }
     if !(rho > 0.0) {
         if red.gamma != 0.0 {
             return Ok(DkSolutions::none());

@@ -56,6 +56,46 @@ pub enum KinematicsError {
         /// What is degenerate, in words a user can act on.
         reason: String,
     },
+    /// A value beyond the physically sensible magnitudes of [`crate::limits`] (checked
+    /// where the value enters, so that the kinematics never overflow).
+    #[error("{field} = {value:e} is out of range: {range}")]
+    OutOfRange {
+        /// The offending value's name (`legs[0].offset`, `a`, `readings[2]`, ...).
+        field: String,
+        /// The value.
+        value: f64,
+        /// The accepted range, in words (`|offset| <= 1e5 mm`).
+        range: String,
+    },
+    /// A direct-kinematic solution that does not satisfy the loop equations it was
+    /// solved from (a numerical breakdown): refused rather than returned.
+    #[error(
+        "direct kinematics lost accuracy: a solution misses its rail by {residual:.3e} mm \
+         (tolerance {tolerance:.3e} mm)"
+    )]
+    InaccurateSolution {
+        /// The largest distance of a nut point from its rail, mm.
+        residual: f64,
+        /// The tolerance it exceeded, mm.
+        tolerance: f64,
+    },
+    /// Calibration data that repeat too few poses: a repeated pose adds no equation
+    /// (its readings differ by noise at most), so the data hold less than their count.
+    #[error(
+        "the {measurements} measurements hold {distinct} distinct {}: each pose gives 3 \
+         equations and repeats add none, so at most {} parameters could be identified; \
+         at least {needed} distinct poses are needed",
+        if *.distinct == 1 { "pose" } else { "poses" },
+        3 * .distinct
+    )]
+    TooFewDistinctPoses {
+        /// Number of measurements given.
+        measurements: usize,
+        /// Number of distinct poses among them.
+        distinct: usize,
+        /// Number of distinct poses needed.
+        needed: usize,
+    },
     /// An error from the geometry layer.
     #[error(transparent)]
     Geometry(#[from] spotcal_geometry::GeometryError),

@@ -5,6 +5,9 @@
 //! - [`geometry`]: the legs (fixed edge lines, rails, reading scale and offset), validated,
 //!   and their 24 raw parameters.
 //! - [`ik`]: inverse kinematics (unique) and its Jacobian.
+//! - [`limits`]: the physically sensible magnitudes of lengths, angles, scales and
+//!   readings, checked at the front doors (files, options) so the kinematics never
+//!   overflow.
 //! - [`dk`]: direct kinematics in closed form, both assembly modes.
 //! - [`singular`]: the leg and direct-kinematic singularity measures.
 //! - [`workspace`]: the constant-orientation workspace polygon.
@@ -27,6 +30,7 @@ pub mod dk;
 mod error;
 pub mod geometry;
 pub mod ik;
+pub mod limits;
 pub mod singular;
 pub mod workspace;
 

@@ -307,7 +307,8 @@ fn calibration_file_covariance_and_offset_are_checked() {
     // The unedited file is accepted (the image has no plate: that error is per image).
     let ok = calibration_file(&d, |_| {});
     assert!(spotcal::io::read_calibration(&ok).is_ok());
-    let cases: [(&str, Box<dyn FnOnce(&mut Value)>); 4] = [
+    type Edit = Box<dyn FnOnce(&mut Value)>;
+    let cases: [(&str, Edit); 4] = [
         (
             "covariance[0][0]",
             Box::new(|v| v["covariance"][0][0] = json!(1e308)),

@@ -41,6 +41,33 @@ use residuals::{linearise, system, weights_at};
 /// full model (3 residuals each).
 pub const MIN_MEASUREMENTS: usize = 7;
 
+/// Two measured poses closer than this in `a` and `b` (mm) and ...
+pub const SAME_POSE_MM: f64 = 1e-6;
+/// ... in `phi` (rad) are the same pose: far below any pose measurement's noise
+/// (the planar pipeline's is ~2e-3 mm, 2e-5 rad), so a repeat adds no information.
+pub const SAME_POSE_RAD: f64 = 1e-9;
+
+/// The number of distinct poses in `data` (within [`SAME_POSE_MM`], [`SAME_POSE_RAD`]),
+/// counted up to `cap`: a greedy clustering, `O(len * cap)`.
+fn distinct_poses(data: &[Measurement], cap: usize) -> usize {
+    let mut seen: Vec<PlanarPose> = Vec::with_capacity(cap);
+    for m in data {
+        let p = m.pose;
+        let same = |q: &PlanarPose| {
+            (p.a - q.a).abs() <= SAME_POSE_MM
+                && (p.b - q.b).abs() <= SAME_POSE_MM
+                && spotcal_geometry::planar_pose::wrap(p.phi - q.phi).abs() <= SAME_POSE_RAD
+        };
+        if !seen.iter().any(same) {
+            seen.push(p);
+            if seen.len() >= cap {
+                break;
+            }
+        }
+    }
+    seen.len()
+}
+
 /// One calibration measurement.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
@@ -278,9 +305,12 @@ impl Problem for SubProblem<'_> {
 ///
 /// # Errors
 /// [`KinematicsError::NotEnoughPoints`] when `3 N` does not exceed the identified
-/// parameter count; [`KinematicsError::Degenerate`] when fewer than 18 parameters are
-/// identifiable is *not* an error (the reduced set is calibrated and reported), but a rank
-/// of 0 is; plus the errors of [`identify`].
+/// parameter count; [`KinematicsError::TooFewDistinctPoses`] when the measurements hold
+/// fewer than [`MIN_MEASUREMENTS`] distinct poses, or too few for the identified set
+/// (40 copies of one pose identify 3 parameters of the 24 exactly, with zero residual:
+/// a "calibration" that fits anything); [`KinematicsError::Degenerate`] when fewer than
+/// 18 parameters are identifiable is *not* an error (the reduced set is calibrated and
+/// reported), but a rank of 0 is; plus the errors of [`identify`].
 ///
 /// # Example
 ///
@@ -296,6 +326,18 @@ pub fn calibrate(
             got: data.len(),
         });
     }
+    // Repeats add rows to the Jacobian but not rank: the rank test below sees 3 per
+    // distinct pose and would calibrate that many parameters with no redundancy. Count
+    // the distinct poses (enough of them: 9 exceed every identified set of the 24).
+    let cap = MIN_MEASUREMENTS.max(PARAM_COUNT / 3 + 1);
+    let distinct = distinct_poses(data, cap);
+    if distinct < MIN_MEASUREMENTS {
+        return Err(KinematicsError::TooFewDistinctPoses {
+            measurements: data.len(),
+            distinct,
+            needed: MIN_MEASUREMENTS,
+        });
+    }
     let start = design(nominal, data, config)?;
     let ident = start.identifiability;
     let n = ident.selected.len();
@@ -308,6 +350,13 @@ pub fn calibrate(
         return Err(KinematicsError::NotEnoughPoints {
             needed: n / 3 + 1,
             got: data.len(),
+        });
+    }
+    if 3 * distinct <= n {
+        return Err(KinematicsError::TooFewDistinctPoses {
+            measurements: data.len(),
+            distinct,
+            needed: n / 3 + 1,
         });
     }
     let rms_before = rms(nominal, data)?;

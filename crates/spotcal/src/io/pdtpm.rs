@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use spotcal_geometry::nalgebra::{Matrix3, Point2, Vector2, Vector3};
 use spotcal_kinematics::calibration::{KinematicCalibration, Measurement, Method, Rms};
-use spotcal_kinematics::{Geometry, KinematicsError, Leg, Line2, PlanarPose};
+use spotcal_kinematics::{Geometry, KinematicsError, Leg, Line2, PlanarPose, limits};
 
 use super::matrix::{from_rows, rows};
 use super::{IoError, field_err, read_json, to_value};
@@ -31,6 +31,23 @@ struct LegEntry {
 struct LineEntry {
     point: [f64; 2],
     direction: [f64; 2],
+}
+
+/// A [`limits`] violation as a field error of `path`: `prefix` + the limit's own field
+/// name (`legs[0].offset`, `measurements[3].pose` + `.phi`).
+fn range_err(path: &Path, prefix: &str, e: KinematicsError) -> IoError {
+    match e {
+        KinematicsError::OutOfRange {
+            field,
+            value,
+            range,
+        } => field_err(
+            path,
+            &format!("{prefix}{field}"),
+            format!("{value:e} is out of range: {range}"),
+        ),
+        e => field_err(path, prefix.trim_end_matches('.'), e),
+    }
 }
 
 fn kinematics_reason(e: KinematicsError) -> String {
@@ -88,6 +105,9 @@ impl GeometryFile {
             legs.push(Leg::new(fixed, rail, l.scale, l.offset));
         }
         let legs: [Leg; 3] = [legs[0], legs[1], legs[2]];
+        // Finite is not enough: an offset or scale of 1e308 overflows the kinematics.
+        // Checked first, so that a huge point is named rather than its broken triangle.
+        limits::check_legs(&legs).map_err(|e| range_err(path, "", e))?;
         Geometry::new(legs).map_err(|e| match e {
             KinematicsError::InvalidGeometry { leg, reason } => {
                 field_err(path, &format!("legs[{leg}]"), reason)
@@ -99,7 +119,9 @@ impl GeometryFile {
 
 /// Read a PDTPM geometry file `{"legs": [{"fixed": {"point", "direction"}, "rail":
 /// {"point", "direction"}, "scale", "offset"} x 3]}` (directions of any non-zero length;
-/// they are normalised), validated by [`Geometry::new`].
+/// they are normalised), validated by [`Geometry::new`] and within
+/// [`spotcal_kinematics::limits`] (`|point|, |offset| <= 1e5` mm, `1e-9 <= |scale| <=
+/// 1e3` mm per step).
 pub fn read_geometry(path: &Path) -> Result<Geometry, IoError> {
     let f: GeometryFile = read_json(path)?;
     f.to_geometry(path)
@@ -131,6 +153,14 @@ const SYMMETRY_TOLERANCE: f64 = 1e-9;
 
 fn covariance(path: &Path, field: &str, c: &[[f64; 3]; 3]) -> Result<Matrix3<f64>, IoError> {
     let m = from_rows(c);
+    // A variance is a squared length: bounded like one (and finite, for the eigenvalues).
+    if !(m.amax() <= limits::MAX_LENGTH * limits::MAX_LENGTH) {
+        return Err(field_err(
+            path,
+            field,
+            "entries must be finite with |entry| <= 1e10 (mm^2, rad^2)",
+        ));
+    }
     let scale = m.amax();
     if (m - m.transpose()).amax() > SYMMETRY_TOLERANCE * scale {
         return Err(field_err(path, field, "not symmetric"));
@@ -160,8 +190,11 @@ impl MeasurementEntry {
     /// The measurement; errors name `measurements[i].<field>`.
     fn to_measurement(&self, path: &Path, i: usize) -> Result<Measurement, IoError> {
         let field = |name: &str| format!("measurements[{i}].{name}");
-        let pose = PlanarPose::new(self.pose[0], self.pose[1], self.pose[2])
-            .map_err(|e| field_err(path, &field("pose"), e))?;
+        let [pa, pb, phi] = self.pose;
+        limits::check_pose(pa, pb, phi).map_err(|e| range_err(path, &field("pose."), e))?;
+        limits::check_readings(&self.readings)
+            .map_err(|e| range_err(path, &format!("measurements[{i}]."), e))?;
+        let pose = PlanarPose::new(pa, pb, phi).map_err(|e| field_err(path, &field("pose"), e))?;
         let cov = match (&self.pose_covariance, &self.pose_std) {
             (Some(_), Some(_)) => {
                 return Err(field_err(
@@ -172,8 +205,13 @@ impl MeasurementEntry {
             }
             (Some(c), None) => Some(covariance(path, &field("pose_covariance"), c)?),
             (None, Some(s)) => {
-                if s.iter().any(|v| !(*v >= 0.0)) {
-                    return Err(field_err(path, &field("pose_std"), "must be >= 0"));
+                // Squared below: bounded like a length so that the variance is finite.
+                if s.iter().any(|v| !(*v >= 0.0 && *v <= limits::MAX_LENGTH)) {
+                    return Err(field_err(
+                        path,
+                        &field("pose_std"),
+                        "must be >= 0 and <= 1e5 (mm, mm, rad)",
+                    ));
                 }
                 Some(Matrix3::from_diagonal(&Vector3::from(s.map(|v| v * v))))
             }
@@ -189,7 +227,9 @@ impl MeasurementEntry {
 
 /// Read `{"measurements": [{"readings": [m1, m2, m3], "pose": [a, b, phi]}, ...]}`
 /// (steps, mm, rad), each optionally with its pose's `"pose_covariance": [[3x3]]` or
-/// `"pose_std": [sa, sb, sphi]`.
+/// `"pose_std": [sa, sb, sphi]`. Poses and readings must be within
+/// [`spotcal_kinematics::limits`] (`|a|, |b| <= 1e5` mm, `|phi| <= 1e3` rad, `|reading|
+/// <= 1e15` steps).
 pub fn read_measurements(path: &Path) -> Result<Vec<Measurement>, IoError> {
     let f: MeasurementsFile = read_json(path)?;
     f.measurements

@@ -6,9 +6,11 @@ use clap::{Subcommand, ValueEnum};
 use serde_json::json;
 use spotcal::io;
 use spotcal::kinematics::calibration::{CalibrationConfig, Method, calibrate};
-use spotcal::kinematics::{AssemblyMode, Geometry, KinematicsError, PlanarPose, direct, inverse};
+use spotcal::kinematics::{
+    AssemblyMode, Geometry, KinematicsError, PlanarPose, direct, inverse, limits,
+};
 
-use crate::Failure;
+use super::Failure;
 
 /// Kinematics and kinematic calibration of the PDTPM (three PRP legs).
 #[derive(Subcommand)]
@@ -35,7 +37,7 @@ pub(crate) struct IkArgs {
     /// PDTPM geometry file.
     #[arg(long, value_name = "FILE")]
     geometry: PathBuf,
-    /// EE pose in FF: A,B,PHI (mm, mm, rad).
+    /// EE pose in FF: A,B,PHI (mm, mm, rad; |A|, |B| <= 1e5, |PHI| <= 1e3).
     #[arg(long, value_parser = parse3, allow_hyphen_values = true, value_name = "A,B,PHI")]
     pose: [f64; 3],
 }
@@ -46,7 +48,8 @@ pub(crate) struct DkArgs {
     /// PDTPM geometry file.
     #[arg(long, value_name = "FILE")]
     geometry: PathBuf,
-    /// Motor readings: M1,M2,M3 (steps).
+    /// Motor readings: M1,M2,M3 (steps; each nut position `scale * M + offset` within
+    /// 1e6 mm).
     #[arg(long, value_parser = parse3, allow_hyphen_values = true, value_name = "M1,M2,M3")]
     readings: [f64; 3],
 }
@@ -76,10 +79,10 @@ pub(crate) struct CalibrateArgs {
     #[arg(long, value_enum, default_value = "ik")]
     method: MethodArg,
     /// Pose noise A,B,PHI (mm, mm, rad) for measurements without their own
-    /// (default 0.002,0.002,2e-5).
+    /// (default 0.002,0.002,2e-5; each from 0 to 1e5).
     #[arg(long, value_parser = parse3, allow_hyphen_values = true, value_name = "A,B,PHI")]
     pose_std: Option<[f64; 3]>,
-    /// Reading noise, steps (default 1/sqrt(12): quantisation).
+    /// Reading noise, steps (default 1/sqrt(12): quantisation; > 0 and <= 1e15).
     #[arg(long, value_name = "STEPS")]
     reading_std: Option<f64>,
 }
@@ -110,6 +113,8 @@ fn input(context: &str, e: &KinematicsError) -> Failure {
 fn run_ik(a: &IkArgs) -> Result<(), Failure> {
     let g = io::read_geometry(&a.geometry)?;
     let [pa, pb, phi] = a.pose;
+    // Finite is not enough: a = 1e308 overflows the joint values.
+    limits::check_pose(pa, pb, phi).map_err(|e| input("--pose", &e))?;
     let pose = PlanarPose::new(pa, pb, phi).map_err(|e| Failure::Input(format!("--pose: {e}")))?;
     let j = inverse(&g, &pose).map_err(|e| input("--pose", &e))?;
     let m = spotcal::kinematics::singular::measures(&g, &pose)
@@ -126,7 +131,15 @@ fn run_ik(a: &IkArgs) -> Result<(), Failure> {
 
 fn run_dk(a: &DkArgs) -> Result<(), Failure> {
     let g = io::read_geometry(&a.geometry)?;
-    let sols = direct(&g, &a.readings).map_err(|e| input("--readings", &e))?;
+    // Readings of 1e300 square to infinity in the orientation equation.
+    limits::check_joint_readings(&g, &a.readings).map_err(|e| input("--readings", &e))?;
+    let sols = direct(&g, &a.readings).map_err(|e| match e {
+        // In range but numerically lost: a computation that failed, not bad input.
+        KinematicsError::InaccurateSolution { .. } => {
+            Failure::Compute(format!("--readings: {}", describe(&e)))
+        }
+        e => input("--readings", &e),
+    })?;
     let list: Vec<_> = sols
         .iter()
         .map(|s| {
@@ -143,13 +156,16 @@ fn run_dk(a: &DkArgs) -> Result<(), Failure> {
 }
 
 /// Name the first measurement whose pose is at a leg singularity of `g` (the library
-/// names only the leg).
+/// names only the leg), or whose readings put a nut beyond [`limits::MAX_JOINT`].
 fn check_poses(
     g: &Geometry,
     path: &Path,
     data: &[spotcal::kinematics::calibration::Measurement],
 ) -> Result<(), Failure> {
     for (k, m) in data.iter().enumerate() {
+        if let Err(e) = limits::check_joint_readings(g, &m.readings) {
+            return Err(input(&format!("{}: measurements[{k}]", path.display()), &e));
+        }
         if let Err(e) = inverse(g, &m.pose) {
             return Err(input(
                 &format!("{}: measurements[{k}].pose", path.display()),
@@ -169,9 +185,21 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
         MethodArg::Implicit => Method::Implicit,
     });
     if let Some(s) = a.pose_std {
+        if s.iter().any(|v| !(*v >= 0.0 && *v <= limits::MAX_LENGTH)) {
+            return Err(Failure::Input(format!(
+                "--pose-std: {s:?}: invalid calibration config: each pose noise must be \
+                 from 0 to 1e5 (mm, mm, rad)"
+            )));
+        }
         cfg = cfg.pose_std(s);
     }
     if let Some(s) = a.reading_std {
+        if !(s > 0.0 && s <= limits::MAX_READING) {
+            return Err(Failure::Input(format!(
+                "--reading-std: {s}: invalid calibration config: the reading noise must be \
+                 > 0 and <= 1e15 steps"
+            )));
+        }
         cfg = cfg.reading_std(s);
     }
     let context = a.measurements.display().to_string();
