@@ -67,6 +67,20 @@ pub(crate) fn count(
     }
 }
 
+/// A clap value parser for a finite number in `[lo, hi]` (`unit` for the message): the
+/// scene options (focal length, distance, blur, noise), whose extremes would overflow a
+/// render or write non-finite output.
+pub(crate) fn within(
+    lo: f64,
+    hi: f64,
+    unit: &'static str,
+) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+    move |s: &str| match s.trim().parse::<f64>() {
+        Ok(v) if (lo..=hi).contains(&v) => Ok(v),
+        _ => Err(format!("must be a number from {lo} to {hi} {unit}")),
+    }
+}
+
 /// The noise levels of `FROM:TO:STEP` (px): `0 <= FROM <= TO <= MAX_NOISE_PX`, `STEP > 0`,
 /// at most [`NOISE_LEVELS`] levels. The count is checked in floating point before the
 /// levels are built: `0:1:1e-300` would be 1e300 levels.

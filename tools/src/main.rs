@@ -268,8 +268,8 @@ struct LaserSamplesArgs {
     /// Hand orientations (10 samples each), 1 to 1000.
     #[arg(long, default_value_t = 5, value_parser = args::count(args::ORIENTATIONS))]
     orientations: usize,
-    /// Pixel noise per coordinate, px.
-    #[arg(long, default_value_t = 0.5)]
+    /// Pixel noise per coordinate, px, 0 to 1000.
+    #[arg(long, default_value_t = 0.5, value_parser = args::within(0.0, 1000.0, "px"))]
     noise: f64,
     /// Seed (ChaCha8).
     #[arg(long, default_value_t = 1)]
@@ -351,14 +351,14 @@ struct LedArgs {
     /// EE pose in FF: A,B,PHI (mm, mm, rad).
     #[arg(long, allow_hyphen_values = true, value_name = "A,B,PHI")]
     pose: String,
-    /// Camera tilt from the plate normal, degrees.
-    #[arg(long, default_value_t = 20.0)]
+    /// Camera tilt from the plate normal, degrees, -89 to 89.
+    #[arg(long, default_value_t = 20.0, value_parser = args::within(-89.0, 89.0, "degrees"))]
     tilt_deg: f64,
-    /// Focal length, px (the principal point is the image centre).
-    #[arg(long, default_value_t = 2048.0)]
+    /// Focal length, px (the principal point is the image centre), 1 to 1e7.
+    #[arg(long, default_value_t = 2048.0, value_parser = args::within(1.0, 1e7, "px"))]
     focal: f64,
-    /// Distance from the camera to the FF point at the image centre, mm.
-    #[arg(long, default_value_t = 800.0)]
+    /// Distance from the camera to the FF point at the image centre, mm, 1 to 1e6.
+    #[arg(long, default_value_t = 800.0, value_parser = args::within(1.0, 1e6, "mm"))]
     distance: f64,
     /// The FF point at the image centre: X,Y (mm).
     #[arg(
@@ -368,11 +368,11 @@ struct LedArgs {
         value_name = "X,Y"
     )]
     look_at: String,
-    /// Read noise, DN.
-    #[arg(long, default_value_t = 1.5)]
+    /// Read noise, DN, 0 to 1e4.
+    #[arg(long, default_value_t = 1.5, value_parser = args::within(0.0, 1e4, "DN"))]
     noise: f64,
-    /// Blur sigma, px.
-    #[arg(long, default_value_t = 0.8)]
+    /// Blur sigma, px, 0 to 100.
+    #[arg(long, default_value_t = 0.8, value_parser = args::within(0.0, 100.0, "px"))]
     blur: f64,
     /// Bit depth of the output: 8 or 16 (16-bit values are the 8-bit ones x 257).
     #[arg(long, default_value_t = 8)]
@@ -492,11 +492,11 @@ struct PairsArgs {
     /// Side of the square field on the plane, mm.
     #[arg(long, default_value_t = 400.0)]
     field: f64,
-    /// Camera distance to the plane origin, mm.
-    #[arg(long, default_value_t = 1000.0)]
+    /// Camera distance to the plane origin, mm, 1 to 1e6.
+    #[arg(long, default_value_t = 1000.0, value_parser = args::within(1.0, 1e6, "mm"))]
     distance: f64,
-    /// Focal length, px (1024 x 768 image).
-    #[arg(long, default_value_t = 1100.0)]
+    /// Focal length, px (1024 x 768 image), 1 to 1e7.
+    #[arg(long, default_value_t = 1100.0, value_parser = args::within(1.0, 1e7, "px"))]
     focal: f64,
     /// Seed (ChaCha8).
     #[arg(long, default_value_t = 1)]

@@ -319,3 +319,56 @@ fn counts_at_their_limits_still_work() {
     let p = tools(&["pdtpm-measurements", "--poses", "1", "--out", &m]);
     assert!(p.status.success(), "{}", String::from_utf8_lossy(&p.stderr));
 }
+
+#[test]
+fn scene_options_beyond_range_are_refused() {
+    for args in [
+        &[
+            "render-leds",
+            "--layout",
+            "l.json",
+            "--pose",
+            "0,690,0",
+            "--blur",
+            "1e300",
+        ][..],
+        &[
+            "render-leds",
+            "--layout",
+            "l.json",
+            "--pose",
+            "0,690,0",
+            "--focal",
+            "1e300",
+        ][..],
+        &[
+            "render-leds",
+            "--layout",
+            "l.json",
+            "--pose",
+            "0,690,0",
+            "--noise",
+            "nan",
+        ][..],
+        &["laser-samples", "--noise", "1e300", "--out", "x"][..],
+        &["homography-pairs", "--distance", "1e-300"][..],
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_spotcal-tools"))
+            .args(args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        let opt = args.iter().rev().nth(1).unwrap();
+        let opt = if args[0] == "laser-samples" {
+            "--noise"
+        } else {
+            opt
+        };
+        assert!(
+            err.starts_with(&format!("spotcal-tools: {opt}: ")),
+            "{args:?}: {err}"
+        );
+    }
+}
