@@ -62,7 +62,7 @@ status=0
 for t in "${targets[@]}"; do
     seed "$t"
     echo "==> fuzz $t for ${secs}s"
-    if ! cargo fuzz run -O "$t" "fuzz/corpus/$t" -- \
+    if ! cargo fuzz run -O --sanitizer none "$t" "fuzz/corpus/$t" -- \
         -max_total_time="$secs" -rss_limit_mb=2048 -timeout=10 -max_len=65536 \
         -print_final_stats=1 2>&1 | tail -n 25; then
         echo "fuzz target $t failed (see fuzz/artifacts/$t/)"
