@@ -343,7 +343,8 @@ fn calibration_file_covariance_and_offset_are_checked() {
 
 #[test]
 fn clap_errors_are_one_line_naming_the_option() {
-    let layout = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/planar/layout.json");
+    let layout =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/planar/layout.json");
     let out = spotcal(&[
         "planar",
         "calibrate",
@@ -355,5 +356,8 @@ fn clap_errors_are_one_line_naming_the_option() {
     ]);
     refused(&out, &["--pose: ", "zero"]);
     assert!(String::from_utf8_lossy(&out.stderr).starts_with("spotcal: --pose: "));
-    refused(&spotcal(&["detect", "--no-such-option", "x.png"]), &["--no-such-option"]);
+    refused(
+        &spotcal(&["detect", "--no-such-option", "x.png"]),
+        &["--no-such-option"],
+    );
 }

@@ -136,7 +136,10 @@ fn check_ranges(path: &Path, k: &[f64], d: &[f64]) -> Result<(), IoError> {
         return Err(field_err(
             path,
             &format!("camera_matrix[{}][{}]", i / 3, i % 3),
-            format!("{v} is not a number of pixels within +-{MAX_PIXELS:e}"),
+            format!(
+                "{} is not a number of pixels within +-{MAX_PIXELS:e}",
+                super::short(*v)
+            ),
         ));
     }
     if let Some((i, v)) = d
@@ -147,7 +150,7 @@ fn check_ranges(path: &Path, k: &[f64], d: &[f64]) -> Result<(), IoError> {
         return Err(field_err(
             path,
             &format!("dist_coeffs[{i}]"),
-            format!("{v} is outside +-{MAX_DISTORTION:e}"),
+            format!("{} is outside +-{MAX_DISTORTION:e}", super::short(*v)),
         ));
     }
     Ok(())
@@ -250,7 +253,11 @@ pub fn read_intrinsics(path: &Path) -> Result<Camera, IoError> {
             return Err(field_err(
                 path,
                 "image_size",
-                format!("must be two integers from 1 to {MAX_IMAGE_SIDE:e}, got [{w}, {h}]"),
+                format!(
+                    "must be two integers from 1 to {MAX_IMAGE_SIDE:e}, got [{}, {}]",
+                    super::short(w),
+                    super::short(h)
+                ),
             ));
         }
         None => cam,

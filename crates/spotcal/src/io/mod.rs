@@ -205,8 +205,18 @@ pub(crate) fn bounded(path: &Path, field: &str, v: f64, max_abs: f64) -> Result<
         Err(field_err(
             path,
             field,
-            format!("{v} is not a finite number within +-{max_abs:e}"),
+            format!("{} is not a finite number within +-{max_abs:e}", short(v)),
         ))
+    }
+}
+
+/// A number for a message: exponent form when it is very large or very small (1e308
+/// written out has 309 digits).
+pub(crate) fn short(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 
@@ -233,8 +243,8 @@ pub(crate) fn check_covariance<const N: usize>(
                     field,
                     format!(
                         "not symmetric: [{r}][{c}] = {} but [{c}][{r}] = {}",
-                        m[(r, c)],
-                        m[(c, r)]
+                        short(m[(r, c)]),
+                        short(m[(c, r)])
                     ),
                 ));
             }
