@@ -137,9 +137,12 @@ pub(crate) struct Reduced {
     /// Rows of `(N^T N)^-1 N^T`, the least-squares solver of `N X = rhs` (None: the
     /// normals are parallel).
     solver: Option<[[f64; 3]; 2]>,
-    /// The rails' unit normals (x and y components): the check of a solution.
-    nx: [f64; 3],
-    ny: [f64; 3],
+    /// `|w|`, the norm of the normals' left null vector: the rails' residual of a pose
+    /// is `|alpha c + beta s - gamma| / |w|`.
+    w_norm: f64,
+    /// `max_k(|a_k| + |b_k|, |d_k|, 1)`, mm: the size of the terms a solution's check is
+    /// relative to.
+    scale: f64,
     a: [f64; 3],
     b: [f64; 3],
     d: [f64; 3],
@@ -163,7 +166,8 @@ pub(crate) fn reduce(geometry: &Geometry, q: &[f64; 3]) -> Result<Reduced> {
         nx[2] * ny[0] - nx[0] * ny[2],
         nx[0] * ny[1] - nx[1] * ny[0],
     ];
-    if !((w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt() > 1e-12) {
+    let w_norm = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+    if !(w_norm > 1e-12) {
         return Err(KinematicsError::Degenerate {
             reason: "the rails are parallel: the pose is not determined".into(),
         });
@@ -183,8 +187,8 @@ pub(crate) fn reduce(geometry: &Geometry, q: &[f64; 3]) -> Result<Reduced> {
         alpha: dot(&w, &a),
         beta: dot(&w, &b),
         gamma: dot(&w, &d),
-        nx,
-        ny,
+        w_norm,
+        scale: (0..3).fold(1.0f64, |m, k| m.max(a[k].abs() + b[k].abs()).max(d[k].abs())),
         a,
         b,
         d,
@@ -192,14 +196,6 @@ pub(crate) fn reduce(geometry: &Geometry, q: &[f64; 3]) -> Result<Reduced> {
 }
 
 impl Reduced {
-    /// The largest `|a_k|, |b_k|`, mm: how far a unit-circle error moves a nut point.
-    fn magnitude(&self) -> f64 {
-        self.a
-            .iter()
-            .chain(&self.b)
-            .fold(1.0f64, |m, v| m.max(v.abs()))
-    }
-
     /// `|gamma| / rho` (1 at a direct-kinematic singularity, > 1 unreachable).
     pub(crate) fn ratio(&self) -> f64 {
         self.gamma.abs() / self.alpha.hypot(self.beta)
@@ -230,17 +226,12 @@ impl Reduced {
         // rail (the inverse kinematics of the pose then gives these joint values back).
         // A guard behind `crate::limits`: readings of 1e300 once squared to infinity and
         // gave a "pose" at the origin that satisfied nothing.
-        let mut residual = (c * c + s * s - 1.0).abs() * self.magnitude();
-        let mut size = 1.0f64;
-        for (k, r) in rhs.iter().enumerate() {
-            let nx_k = self.nx[k] * x0 + self.ny[k] * x1;
-            residual = residual.max((nx_k - r).abs());
-            size = size
-                .max((self.a[k] * c).abs() + (self.b[k] * s).abs())
-                .max(self.d[k].abs())
-                .max(nx_k.abs());
-        }
-        let tolerance = RESIDUAL_TOLERANCE * size;
+        // The rails' least-squares residual of X is the part of the right-hand side
+        // along the normals' left null vector w: |w . rhs| / |w|, with w . rhs the
+        // orientation equation's residual (no per-leg products needed).
+        let rails = (self.alpha * c + self.beta * s - self.gamma).abs() / self.w_norm;
+        let residual = rails.max((c * c + s * s - 1.0).abs() * self.scale);
+        let tolerance = RESIDUAL_TOLERANCE * self.scale.max(x0.abs()).max(x1.abs());
         if !(residual <= tolerance) {
             return Err(KinematicsError::InaccurateSolution {
                 residual,
