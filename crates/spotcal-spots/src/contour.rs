@@ -237,6 +237,42 @@ pub(crate) fn trace_contours(
     };
     let nx = width - 1;
     let ny = height - 1;
+    if width == 3 && height == 3 && lone_centre(values, stride, level) {
+        let mut tracer = Tracer {
+            values,
+            stride,
+            nx,
+            ny,
+            level,
+            origin,
+            offset,
+            cells: Vec::new(),
+            buffer: std::mem::take(&mut scratch.points),
+        };
+        tracer.trace_diamond(&mut sink);
+        scratch.points = tracer.buffer;
+        return;
+    }
+    trace_block(values, place, level, scratch, sink);
+}
+
+/// The general path of [`trace_contours`]: `values` starts at the block's first sample.
+fn trace_block(
+    values: &[f64],
+    place: Placement,
+    level: f64,
+    scratch: &mut ContourScratch,
+    mut sink: impl FnMut(&[Point2<f64>], bool),
+) {
+    let Placement {
+        width,
+        height,
+        stride,
+        offset,
+        origin,
+    } = place;
+    let nx = width - 1;
+    let ny = height - 1;
 
     // Pass 1a: one bit per sample, `value >= level` (false for NaN), 64 samples a word.
     let words = width.div_ceil(64);
@@ -345,6 +381,28 @@ pub(crate) fn trace_contours(
     scratch.points = tracer.buffer;
 }
 
+/// Whether the 3 x 3 block whose first sample is `values[0]` (rows `stride` apart) has
+/// its centre high and its eight other samples low (NaN counting as low): the block
+/// [`crate::detector`] gives the tracer for a one-pixel spot, traced by
+/// [`Tracer::trace_diamond`].
+#[inline]
+fn lone_centre(values: &[f64], stride: usize, level: f64) -> bool {
+    let high = |i: usize| values.get(i).is_some_and(|&v| v >= level);
+    high(stride + 1)
+        && [
+            0,
+            1,
+            2,
+            stride,
+            stride + 2,
+            2 * stride,
+            2 * stride + 1,
+            2 * stride + 2,
+        ]
+        .into_iter()
+        .all(|i| !high(i))
+}
+
 /// State of the segment walk: the samples and the cell table, whose start bits are cleared as
 /// segments are used, and a buffer for the points of the current polyline.
 struct Tracer<'a> {
@@ -394,6 +452,31 @@ impl Tracer<'_> {
         for y in (0..ny).rev() {
             self.trace_from(0, y, 3, sink);
         }
+    }
+
+    /// The fast path for a 3 x 3 block whose only high sample is its centre (see
+    /// [`lone_centre`]), what a one-pixel spot gives: its one contour is the closed
+    /// 4-point loop around the centre. The general path (pass 1, then [`Tracer::trace`]
+    /// from the first start of the first active cell, cell (0, 0) at edge 2) visits the
+    /// four cells in the order (0, 0), (1, 0), (1, 1), (0, 1) and pushes the crossings
+    /// below: the left, top, right and bottom edges of the centre. The same
+    /// [`Tracer::crossing`] calls, de-duplication and closing make the points identical
+    /// bit for bit (checked against the general tracer by the test
+    /// `lone_centre_matches_the_general_tracer`); no border scan is needed, since every
+    /// border edge of the block joins two low samples.
+    fn trace_diamond(&mut self, sink: &mut impl FnMut(&[Point2<f64>], bool)) {
+        let mut points = std::mem::take(&mut self.buffer);
+        points.clear();
+        for (x, y, k) in [(0, 0, 2), (0, 0, 1), (1, 0, 2), (1, 1, 3)] {
+            push_distinct(&mut points, self.crossing(x, y, k));
+        }
+        if points.len() > 1 && points.first() == points.last() {
+            points.pop();
+        }
+        if points.len() > 1 {
+            sink(&points, true);
+        }
+        self.buffer = points;
     }
 
     /// [`Tracer::trace_from`] for a segment known to be unused.
@@ -889,6 +972,64 @@ mod tests {
             "iso_contours 40x40 (no contour): {:?} per call",
             start.elapsed() / reps
         );
+    }
+
+    /// Both paths of [`trace_contours`] on one block: (fast or general, general).
+    #[allow(clippy::type_complexity)]
+    fn both_paths(
+        values: &[f64],
+        place: Placement,
+        level: f64,
+    ) -> (Vec<(Vec<Point2<f64>>, bool)>, Vec<(Vec<Point2<f64>>, bool)>) {
+        let mut fast = Vec::new();
+        let mut scratch = ContourScratch::default();
+        trace_contours(values, place, level, &mut scratch, |p, c| {
+            fast.push((p.to_vec(), c))
+        });
+        let mut general = Vec::new();
+        let start = place.start(values.len()).unwrap_or(0);
+        trace_block(&values[start..], place, level, &mut scratch, |p, c| {
+            general.push((p.to_vec(), c))
+        });
+        (fast, general)
+    }
+
+    proptest! {
+        /// The one-pixel-spot fast path gives the general tracer's points bit for bit,
+        /// including samples at the level and infinite ones (the regression guard of
+        /// [`Tracer::trace_diamond`]).
+        #[test]
+        fn lone_centre_matches_the_general_tracer(
+            around in proptest::collection::vec(
+                prop_oneof![-5.0..0.5f64, Just(0.0), Just(f64::NAN), Just(f64::NEG_INFINITY)], 8),
+            centre in prop_oneof![0.5..200.0f64, Just(0.5), Just(f64::INFINITY)],
+            pad in 0usize..3,
+            at in (0usize..3, 0usize..3),
+            origin in (-50.0..2000.0f64, -50.0..2000.0f64),
+        ) {
+            let level = 0.5;
+            let stride = 3 + pad + at.0;
+            let rows = 3 + at.1 + 1;
+            let mut values = vec![0.0; stride * rows];
+            let mut k = 0;
+            for yy in 0..3 {
+                for xx in 0..3 {
+                    let v = if (xx, yy) == (1, 1) { centre } else { k += 1; around[k - 1] };
+                    values[(at.1 + yy) * stride + at.0 + xx] = v;
+                }
+            }
+            let place = Placement {
+                width: 3,
+                height: 3,
+                stride,
+                offset: [at.0, at.1],
+                origin: Point2::new(origin.0, origin.1),
+            };
+            let start = place.start(values.len()).unwrap_or(0);
+            prop_assert!(lone_centre(&values[start..], stride, level));
+            let (fast, general) = both_paths(&values, place, level);
+            prop_assert_eq!(format!("{fast:?}"), format!("{general:?}"));
+        }
     }
 
     fn grid() -> impl Strategy<Value = (usize, usize, Vec<f64>)> {
