@@ -35,6 +35,7 @@ pub(super) struct Scratch {
     values: Vec<f64>,
     class: Vec<Class>,
     grown: Vec<bool>,
+    points: Vec<GrownPixel>,
     ring: Vec<f64>,
     samples: Samples,
     sub: Vec<f64>,
@@ -170,6 +171,10 @@ struct Grown<'a> {
     oy: usize,
     gw: usize,
     gh: usize,
+    /// Whether every pixel of the box is grown: a component that fills its bounding box
+    /// (one pixel, a 2 x 2 square, a straight line) dilates to the whole box, and `mask`
+    /// is then left empty instead of filled with `true`.
+    full: bool,
     mask: &'a [bool],
 }
 
@@ -182,6 +187,17 @@ impl<'a> Grown<'a> {
         let (bx1, by1) = ((c.x1 + GROW).min(win.x1), (c.y1 + GROW).min(win.y1));
         let (gw, gh) = (bx1 - bx0 + 1, by1 - by0 + 1);
         mask.clear();
+        let full = c.area == (c.x1 - c.x0 + 1) * (c.y1 - c.y0 + 1);
+        if full {
+            return Self {
+                ox: bx0 - win.x0,
+                oy: by0 - win.y0,
+                gw,
+                gh,
+                full,
+                mask,
+            };
+        }
         mask.resize(gw * gh, false);
         for r in &c.runs {
             let (gy0, gy1) = (r.y.saturating_sub(GROW).max(by0), (r.y + GROW).min(by1));
@@ -198,6 +214,7 @@ impl<'a> Grown<'a> {
             oy: by0 - win.y0,
             gw,
             gh,
+            full,
             mask,
         }
     }
@@ -206,6 +223,18 @@ impl<'a> Grown<'a> {
     /// order (the order of the sums is part of the result: keep it).
     #[inline]
     fn for_each(&self, win: &Window, mut f: impl FnMut(usize, usize, usize)) {
+        if self.full {
+            for gy in 0..self.gh {
+                let wy = self.oy + gy;
+                for gx in 0..self.gw {
+                    let i = wy * win.ww + self.ox + gx;
+                    if !win.excluded(i) {
+                        f(win.x0 + self.ox + gx, win.y0 + wy, i);
+                    }
+                }
+            }
+            return;
+        }
         for gy in 0..self.gh {
             let (wy, row) = (self.oy + gy, &self.mask[gy * self.gw..(gy + 1) * self.gw]);
             for (gx, _) in row.iter().enumerate().filter(|(_, g)| **g) {
@@ -228,13 +257,17 @@ fn centroid<T: Pixel>(
     c: &Component,
     grown: &Grown,
     local_bg: f64,
+    points: &mut Vec<GrownPixel>,
 ) -> Option<(f64, Point2<f64>)> {
     let (mut sw, mut sx, mut sy) = (0.0, 0.0, 0.0);
+    points.clear();
     grown.for_each(win, |x, y, i| {
         let d = win.values[i] - local_bg;
+        let (x, y) = (x as f64, y as f64);
+        points.push(GrownPixel { x, y, d });
         sw += d;
-        sx += d * x as f64;
-        sy += d * y as f64;
+        sx += d * x;
+        sy += d * y;
     });
     let inside = |p: &Point2<f64>| {
         p.x >= c.x0 as f64 && p.x <= c.x1 as f64 && p.y >= c.y0 as f64 && p.y <= c.y1 as f64
@@ -255,6 +288,15 @@ fn centroid<T: Pixel>(
     (sw > 0.0).then(|| (sw, Point2::new(sx / sw, sy / sw)))
 }
 
+/// One pixel of the grown region as [`centroid`] summed it: its coordinates and its
+/// background-subtracted value.
+#[derive(Debug, Clone, Copy)]
+struct GrownPixel {
+    x: f64,
+    y: f64,
+    d: f64,
+}
+
 /// Second-order statistics about the centroid over the grown region.
 struct Moments {
     /// `sum (x - cx)^2` and `sum (y - cy)^2` over the pixels: the centroid's noise is
@@ -266,18 +308,19 @@ struct Moments {
     elliptical: bool,
 }
 
-fn moments(win: &Window, grown: &Grown, centroid: &Point2<f64>, local_bg: f64) -> Moments {
+/// The moments over the grown pixels [`centroid`] recorded (the same pixels, values and
+/// order as a second pass over the grown region, without its mask and class tests).
+fn moments(points: &[GrownPixel], centroid: &Point2<f64>) -> Moments {
     let (mut vx, mut vy) = (0.0, 0.0);
     let (mut mxx, mut mxy, mut myy) = (0.0, 0.0, 0.0);
-    grown.for_each(win, |x, y, i| {
-        let (dx, dy) = (x as f64 - centroid.x, y as f64 - centroid.y);
+    for &GrownPixel { x, y, d } in points {
+        let (dx, dy) = (x - centroid.x, y - centroid.y);
         vx += dx * dx;
         vy += dy * dy;
-        let d = win.values[i] - local_bg;
         mxx += d * dx * dx;
         mxy += d * dx * dy;
         myy += d * dy * dy;
-    });
+    }
     let (tr, det) = (mxx + myy, mxx * myy - mxy * mxy);
     let disc = (0.25 * tr * tr - det).max(0.0).sqrt();
     let (l1, l2) = (0.5 * tr + disc, 0.5 * tr - disc);
@@ -426,6 +469,7 @@ pub(super) fn measure<T: Pixel>(
         values,
         class,
         grown,
+        points,
         ring,
         samples,
         sub,
@@ -436,8 +480,8 @@ pub(super) fn measure<T: Pixel>(
     let local_bg = local_background(&win, c, bg, ring);
     let (peak, saturated) = peak_and_saturation(view, c);
     let grown = Grown::new(&win, c, grown);
-    let (sw, centroid) = centroid(view, &win, c, &grown, local_bg)?;
-    let m = moments(&win, &grown, &centroid, local_bg);
+    let (sw, centroid) = centroid(view, &win, c, &grown, local_bg, points)?;
+    let m = moments(points, &centroid);
     let centroid_std = [bg.noise * m.vx.sqrt() / sw, bg.noise * m.vy.sqrt() / sw];
     let touches_border = c.x0 == 0 || c.y0 == 0 || c.x1 == w - 1 || c.y1 == h - 1;
     let a0 = peak - local_bg;
