@@ -13,10 +13,56 @@ pub(crate) struct Run {
     pub x1: usize,
 }
 
+/// A component's runs, in raster order. One run is held inline: a component on one row
+/// (every spot of a lattice of tiny spots, 262,144 in a megapixel frame) then costs no
+/// heap allocation, which cost more than labelling it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) enum Runs {
+    One(Run),
+    Many(Vec<Run>),
+}
+
+impl Runs {
+    /// Append a run (the second one moves both to the heap).
+    pub fn push(&mut self, r: Run) {
+        match self {
+            Runs::One(first) => *self = Runs::Many(vec![*first, r]),
+            Runs::Many(v) => v.push(r),
+        }
+    }
+}
+
+impl From<Vec<Run>> for Runs {
+    fn from(v: Vec<Run>) -> Self {
+        match v.as_slice() {
+            [one] => Runs::One(*one),
+            _ => Runs::Many(v),
+        }
+    }
+}
+
+impl std::ops::Deref for Runs {
+    type Target = [Run];
+    fn deref(&self) -> &[Run] {
+        match self {
+            Runs::One(r) => std::slice::from_ref(r),
+            Runs::Many(v) => v,
+        }
+    }
+}
+
+impl<'a> IntoIterator for &'a Runs {
+    type Item = &'a Run;
+    type IntoIter = std::slice::Iter<'a, Run>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
 /// One connected component: its runs and bounding box (inclusive).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) struct Component {
-    pub runs: Vec<Run>,
+    pub runs: Runs,
     pub area: usize,
     pub x0: usize,
     pub y0: usize,
@@ -91,13 +137,14 @@ pub(crate) fn label(
         if slot[root] == usize::MAX {
             slot[root] = comps.len();
             comps.push(Component {
-                runs: Vec::new(),
-                area: 0,
+                runs: Runs::One(r),
+                area: r.x1 - r.x0,
                 x0: r.x0,
                 y0: r.y,
                 x1: r.x1 - 1,
                 y1: r.y,
             });
+            continue;
         }
         let c = &mut comps[slot[root]];
         c.area += r.x1 - r.x0;
@@ -290,7 +337,7 @@ pub(crate) fn deblend(
                 y0: usize::MAX,
                 x1: 0,
                 y1: 0,
-                runs: Vec::new(),
+                runs: Runs::Many(Vec::new()),
             };
             for r in &runs {
                 c.x0 = c.x0.min(r.x0);
@@ -298,7 +345,7 @@ pub(crate) fn deblend(
                 c.y0 = c.y0.min(r.y);
                 c.y1 = c.y1.max(r.y);
             }
-            c.runs = runs;
+            c.runs = Runs::from(runs);
             c
         })
         .collect();
