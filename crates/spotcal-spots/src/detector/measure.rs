@@ -390,19 +390,27 @@ fn fit_centre<T: Pixel>(win: &Window, start: &FitStart, s: &mut Samples) -> Opti
 /// has four low corners and carries no contour, so the tracer, told where the block lies,
 /// gives what it gives on the whole window, while a tiny spot's 9 x 9 window shrinks to
 /// 3 x 3 for it. No sample high: an empty block (no contour).
+///
+/// The box is found first, from the samples computed on the fly, and only the block is
+/// written (the tracer reads nothing else; `sub` keeps the window's layout, stale values
+/// outside the block): for a tiny spot that is 9 samples written instead of 81.
 fn contour_samples(win: &Window, background: f64, level: f64, sub: &mut Vec<f64>) -> Placement {
     let (mut bx0, mut by0, mut bx1, mut by1) = (usize::MAX, usize::MAX, 0, 0);
-    sub.clear();
-    sub.extend(win.values.iter().zip(win.class).map(|(v, &k)| {
+    let sample = |v: f64, k: Class| {
         if k == Class::Other {
             0.0
         } else {
             v - background
         }
-    }));
-    for (yy, row) in sub.chunks_exact(win.ww).enumerate() {
-        if let Some(first) = row.iter().position(|&s| s >= level) {
-            let last = row.iter().rposition(|&s| s >= level).unwrap_or(first);
+    };
+    let high = |(&v, &k): (&f64, &Class)| sample(v, k) >= level;
+    let rows = win
+        .values
+        .chunks_exact(win.ww)
+        .zip(win.class.chunks_exact(win.ww));
+    for (yy, (values, class)) in rows.enumerate() {
+        if let Some(first) = values.iter().zip(class).position(high) {
+            let last = values.iter().zip(class).rposition(high).unwrap_or(first);
             (bx0, bx1) = (bx0.min(first), bx1.max(last));
             (by0, by1) = (by0.min(yy), yy);
         }
@@ -419,6 +427,13 @@ fn contour_samples(win: &Window, background: f64, level: f64, sub: &mut Vec<f64>
         let (bx1, by1) = ((bx1 + 1).min(win.ww - 1), (by1 + 1).min(win.wh - 1));
         (place.width, place.height) = (bx1 - bx0 + 1, by1 - by0 + 1);
         place.offset = [bx0, by0];
+        sub.resize(win.values.len(), 0.0);
+        for yy in by0..=by1 {
+            let row = yy * win.ww;
+            for i in row + bx0..=row + bx1 {
+                sub[i] = sample(win.values[i], win.class[i]);
+            }
+        }
     }
     place
 }
