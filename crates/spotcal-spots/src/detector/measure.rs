@@ -126,20 +126,26 @@ fn mark(class: &mut [Class], range: std::ops::Range<usize>, k: Class) {
 fn local_background(win: &Window, c: &Component, bg: &Background, ring: &mut Vec<f64>) -> f64 {
     let (ww, wh) = (win.ww, win.wh);
     ring.clear();
-    let mut visit = |i: usize| {
-        if win.class[i] == Class::Free {
-            ring.push(win.values[i]);
-        }
+    // The same pixels in the same order as a raster scan of the ring, a row slice at a
+    // time (a per-pixel closure with its bounds checks cost twice as much).
+    let free = |(v, k): (&f64, &Class)| (*k == Class::Free).then_some(*v);
+    let full_row = |yy: usize| {
+        let r = yy * ww..(yy + 1) * ww;
+        win.values[r.clone()]
+            .iter()
+            .zip(&win.class[r])
+            .filter_map(free)
     };
-    for yy in 0..wh {
-        if yy == 0 || yy + 1 == wh {
-            (0..ww).for_each(|xx| visit(yy * ww + xx));
-        } else {
-            visit(yy * ww);
-            if ww > 1 {
-                visit(yy * ww + ww - 1);
-            }
+    ring.extend(full_row(0));
+    for yy in 1..wh.saturating_sub(1) {
+        let (a, b) = (yy * ww, yy * ww + ww - 1);
+        ring.extend(free((&win.values[a], &win.class[a])));
+        if ww > 1 {
+            ring.extend(free((&win.values[b], &win.class[b])));
         }
+    }
+    if wh > 1 {
+        ring.extend(full_row(wh - 1));
     }
     if ring.len() >= 4 {
         median(ring)
