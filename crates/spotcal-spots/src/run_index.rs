@@ -94,25 +94,24 @@ impl RunIndex {
         [x0, y0, x1, y1]: [usize; 4],
         mut mark: impl FnMut(usize, usize, usize),
     ) {
-        let rows = self.row_start.len().saturating_sub(1);
-        for (y, w) in self
-            .row_start
-            .windows(2)
-            .enumerate()
-            .take(y1.saturating_add(1).min(rows))
-            .skip(y0)
-        {
-            if w[0] == w[1] {
+        // Rows of the box that the table holds (`hint` has one entry per row and one more).
+        let end = y1
+            .saturating_add(1)
+            .min(self.row_start.len().saturating_sub(1))
+            .min(self.hint.len());
+        for y in y0..end {
+            let (a, b) = (self.row_start[y], self.row_start[y + 1]);
+            if a == b {
                 continue;
             }
-            let row = &self.entries[w[0]..w[1]];
+            let row = &self.entries[a..b];
             // First run that ends after x0 (runs are disjoint: x1 is sorted as x0 is).
-            let Some(hint) = self.hint.get_mut(y) else {
-                break;
-            };
-            let first = first_ending_after(row, x0, hint.saturating_sub(w[0]));
-            *hint = w[0] + first;
-            for e in row[first..].iter().take_while(|e| e.x0 <= x1) {
+            let first = first_ending_after(row, x0, self.hint[y].saturating_sub(a));
+            self.hint[y] = a + first;
+            for e in &row[first..] {
+                if e.x0 > x1 {
+                    break;
+                }
                 if e.comp != skip {
                     mark(y, e.x0.max(x0), e.x1.min(x1 + 1));
                 }
@@ -124,9 +123,21 @@ impl RunIndex {
 /// The number of leading runs of `row` that end at or before `x0` (`row` is sorted by
 /// `x1`), found by galloping from `hint` in the direction of the answer: O(log distance)
 /// probes instead of O(log runs). Any `hint` gives the same answer.
+#[inline]
 fn first_ending_after(row: &[Entry], x0: usize, hint: usize) -> usize {
     let before = |e: &Entry| e.x1 <= x0;
     let h = hint.min(row.len());
+    // The usual answers, for windows of consecutive spots in raster order: the hint
+    // itself or the run after it.
+    let answer = |i: usize| {
+        (i == 0 || row.get(i - 1).is_some_and(before)) && row.get(i).is_none_or(|e| !before(e))
+    };
+    if answer(h) {
+        return h;
+    }
+    if h < row.len() && answer(h + 1) {
+        return h + 1;
+    }
     if row.get(h).is_some_and(before) {
         // The answer is in (h, len]: double the step while the probe is still before.
         let (mut lo, mut step) = (h + 1, 1);
