@@ -435,9 +435,10 @@ fn contour_samples(win: &Window, background: f64, level: f64, sub: &mut Vec<f64>
         place.offset = [bx0, by0];
         sub.resize(win.values.len(), 0.0);
         for yy in by0..=by1 {
-            let row = yy * win.ww;
-            for i in row + bx0..=row + bx1 {
-                sub[i] = sample(win.values[i], win.class[i]);
+            let r = yy * win.ww + bx0..=yy * win.ww + bx1;
+            let (values, class) = (&win.values[r.clone()], &win.class[r.clone()]);
+            for ((s, &v), &k) in sub[r].iter_mut().zip(values).zip(class) {
+                *s = sample(v, k);
             }
         }
     }
