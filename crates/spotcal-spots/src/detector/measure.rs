@@ -204,6 +204,19 @@ impl<'a> Grown<'a> {
                 mask,
             };
         }
+        Self::masked(win, c, mask)
+    }
+
+    /// The general path of [`Grown::new`]: the dilation as a mask over the box.
+    fn masked(win: &Window, c: &Component, mask: &'a mut Vec<bool>) -> Self {
+        let (bx0, by0) = (
+            c.x0.saturating_sub(GROW).max(win.x0),
+            c.y0.saturating_sub(GROW).max(win.y0),
+        );
+        let (bx1, by1) = ((c.x1 + GROW).min(win.x1), (c.y1 + GROW).min(win.y1));
+        let (gw, gh) = (bx1 - bx0 + 1, by1 - by0 + 1);
+        let full = false;
+        mask.clear();
         mask.resize(gw * gh, false);
         for r in &c.runs {
             let (gy0, gy1) = (r.y.saturating_sub(GROW).max(by0), (r.y + GROW).min(by1));
@@ -581,4 +594,68 @@ pub(super) fn measure<T: Pixel>(
         contour,
         ellipse,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::components::{Run, Runs};
+
+    /// The regression guard of the full-box path of [`Grown::new`]: for every rectangle
+    /// component of up to 4 x 3 pixels at every place in a 9 x 8 window (clipped at its
+    /// edges, with other components' pixels excluded), it visits the pixels the mask
+    /// path visits, in the same order.
+    #[test]
+    fn full_box_grows_like_the_mask() {
+        let (ww, wh) = (9usize, 8usize);
+        let values = vec![0.0; ww * wh];
+        let class: Vec<Class> = (0..ww * wh)
+            .map(|i| {
+                if i % 7 == 3 {
+                    Class::Other
+                } else {
+                    Class::Free
+                }
+            })
+            .collect();
+        let win = Window {
+            x0: 10,
+            y0: 20,
+            x1: 10 + ww - 1,
+            y1: 20 + wh - 1,
+            ww,
+            wh,
+            values: &values,
+            class: &class,
+        };
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for (w, h) in [(1, 1), (2, 1), (1, 2), (2, 2), (3, 1), (4, 3)] {
+            for y in win.y0..=win.y1 + 1 - h {
+                for x in win.x0..=win.x1 + 1 - w {
+                    let runs: Vec<Run> = (y..y + h)
+                        .map(|y| Run {
+                            y,
+                            x0: x,
+                            x1: x + w,
+                        })
+                        .collect();
+                    let c = Component {
+                        runs: Runs::from(runs),
+                        area: w * h,
+                        x0: x,
+                        y0: y,
+                        x1: x + w - 1,
+                        y1: y + h - 1,
+                    };
+                    let (mut fast, mut general) = (Vec::new(), Vec::new());
+                    let g = Grown::new(&win, &c, &mut a);
+                    assert!(g.full);
+                    g.for_each(&win, |x, y, i| fast.push((x, y, i)));
+                    Grown::masked(&win, &c, &mut b)
+                        .for_each(&win, |x, y, i| general.push((x, y, i)));
+                    assert_eq!(fast, general, "{w} x {h} at ({x}, {y})");
+                }
+            }
+        }
+    }
 }
