@@ -556,6 +556,7 @@ fn fraction(v0: f64, v1: f64, level: f64) -> f64 {
 }
 
 /// Appends `p` unless it equals the last point.
+#[inline]
 fn push_distinct(points: &mut Vec<Point2<f64>>, p: Point2<f64>) {
     if points.last() != Some(&p) {
         points.push(p);
