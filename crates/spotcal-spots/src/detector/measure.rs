@@ -1,6 +1,21 @@
 //! Measurement of one component: its window with the other components masked out, the
 //! local background, the centroid and its noise, the optional disc fit, the half-level
 //! outline and ellipse.
+//!
+//! Tiny spots (a lattice of 262,144 one-pixel spots in a megapixel frame) take short cuts
+//! that give the general path's numbers bit for bit (same pixels, same floating-point
+//! operations, same order), each documented where it is taken: a component that fills
+//! its bounding box grows to the whole grown box without a mask ([`Grown`], checked by
+//! the test `full_box_grows_like_the_mask`); the moments re-read the grown pixels the
+//! centroid recorded instead of visiting the region again; the outline's samples are
+//! written on the tracer's block only ([`contour_samples`]); a one-pixel spot's 3 x 3
+//! block is traced directly (`crate::contour`, checked against the general tracer by
+//! the proptest `lone_centre_matches_the_general_tracer`); a one-run component holds its
+//! run inline (`crate::components::Runs`). Spot lists (`{:?}`) were compared byte for
+//! byte before and after each of them on the bench frames, 60 seeded crowded renders and
+//! 80 frames of 1-4 pixel spots with close neighbours (with their inverses), under up to
+//! seven configurations (default, `min_area(1)`, dark polarity, margin 2, centroid only
+//! without contours, disc fit forced).
 
 use nalgebra::Point2;
 
