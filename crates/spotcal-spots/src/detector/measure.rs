@@ -437,7 +437,15 @@ fn contour_samples(win: &Window, background: f64, level: f64, sub: &mut Vec<f64>
             v - background
         }
     };
-    let high = |(&v, &k): (&f64, &Class)| sample(v, k) >= level;
+    // `sample(v, k) >= level`, with the other components' test (0 >= level) made once.
+    let other_high = 0.0 >= level;
+    let high = |(&v, &k): (&f64, &Class)| {
+        if k == Class::Other {
+            other_high
+        } else {
+            v - background >= level
+        }
+    };
     let rows = win
         .values
         .chunks_exact(win.ww)
