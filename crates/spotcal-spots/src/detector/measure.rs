@@ -1,6 +1,21 @@
 //! Measurement of one component: its window with the other components masked out, the
 //! local background, the centroid and its noise, the optional disc fit, the half-level
 //! outline and ellipse.
+//!
+//! Tiny spots (a lattice of 262,144 one-pixel spots in a megapixel frame) take short cuts
+//! that give the general path's numbers bit for bit (same pixels, same floating-point
+//! operations, same order), each documented where it is taken: a component that fills
+//! its bounding box grows to the whole grown box without a mask ([`Grown`], checked by
+//! the test `full_box_grows_like_the_mask`); the moments re-read the grown pixels the
+//! centroid recorded instead of visiting the region again; the outline's samples are
+//! written on the tracer's block only ([`contour_samples`]); a one-pixel spot's 3 x 3
+//! block is traced directly (`crate::contour`, checked against the general tracer by
+//! the proptest `lone_centre_matches_the_general_tracer`); a one-run component holds its
+//! run inline (`crate::components::Runs`). Spot lists (`{:?}`) were compared byte for
+//! byte before and after each of them on the bench frames, 60 seeded crowded renders and
+//! 80 frames of 1-4 pixel spots with close neighbours (with their inverses), under up to
+//! seven configurations (default, `min_area(1)`, dark polarity, margin 2, centroid only
+//! without contours, disc fit forced).
 
 use nalgebra::Point2;
 
@@ -35,6 +50,7 @@ pub(super) struct Scratch {
     values: Vec<f64>,
     class: Vec<Class>,
     grown: Vec<bool>,
+    points: Vec<GrownPixel>,
     ring: Vec<f64>,
     samples: Samples,
     sub: Vec<f64>,
@@ -125,20 +141,26 @@ fn mark(class: &mut [Class], range: std::ops::Range<usize>, k: Class) {
 fn local_background(win: &Window, c: &Component, bg: &Background, ring: &mut Vec<f64>) -> f64 {
     let (ww, wh) = (win.ww, win.wh);
     ring.clear();
-    let mut visit = |i: usize| {
-        if win.class[i] == Class::Free {
-            ring.push(win.values[i]);
-        }
+    // The same pixels in the same order as a raster scan of the ring, a row slice at a
+    // time (a per-pixel closure with its bounds checks cost twice as much).
+    let free = |(v, k): (&f64, &Class)| (*k == Class::Free).then_some(*v);
+    let full_row = |yy: usize| {
+        let r = yy * ww..(yy + 1) * ww;
+        win.values[r.clone()]
+            .iter()
+            .zip(&win.class[r])
+            .filter_map(free)
     };
-    for yy in 0..wh {
-        if yy == 0 || yy + 1 == wh {
-            (0..ww).for_each(|xx| visit(yy * ww + xx));
-        } else {
-            visit(yy * ww);
-            if ww > 1 {
-                visit(yy * ww + ww - 1);
-            }
+    ring.extend(full_row(0));
+    for yy in 1..wh.saturating_sub(1) {
+        let (a, b) = (yy * ww, yy * ww + ww - 1);
+        ring.extend(free((&win.values[a], &win.class[a])));
+        if ww > 1 {
+            ring.extend(free((&win.values[b], &win.class[b])));
         }
+    }
+    if wh > 1 {
+        ring.extend(full_row(wh - 1));
     }
     if ring.len() >= 4 {
         median(ring)
@@ -170,6 +192,10 @@ struct Grown<'a> {
     oy: usize,
     gw: usize,
     gh: usize,
+    /// Whether every pixel of the box is grown: a component that fills its bounding box
+    /// (one pixel, a 2 x 2 square, a straight line) dilates to the whole box, and `mask`
+    /// is then left empty instead of filled with `true`.
+    full: bool,
     mask: &'a [bool],
 }
 
@@ -181,6 +207,30 @@ impl<'a> Grown<'a> {
         );
         let (bx1, by1) = ((c.x1 + GROW).min(win.x1), (c.y1 + GROW).min(win.y1));
         let (gw, gh) = (bx1 - bx0 + 1, by1 - by0 + 1);
+        mask.clear();
+        let full = c.area == (c.x1 - c.x0 + 1) * (c.y1 - c.y0 + 1);
+        if full {
+            return Self {
+                ox: bx0 - win.x0,
+                oy: by0 - win.y0,
+                gw,
+                gh,
+                full,
+                mask,
+            };
+        }
+        Self::masked(win, c, mask)
+    }
+
+    /// The general path of [`Grown::new`]: the dilation as a mask over the box.
+    fn masked(win: &Window, c: &Component, mask: &'a mut Vec<bool>) -> Self {
+        let (bx0, by0) = (
+            c.x0.saturating_sub(GROW).max(win.x0),
+            c.y0.saturating_sub(GROW).max(win.y0),
+        );
+        let (bx1, by1) = ((c.x1 + GROW).min(win.x1), (c.y1 + GROW).min(win.y1));
+        let (gw, gh) = (bx1 - bx0 + 1, by1 - by0 + 1);
+        let full = false;
         mask.clear();
         mask.resize(gw * gh, false);
         for r in &c.runs {
@@ -198,6 +248,7 @@ impl<'a> Grown<'a> {
             oy: by0 - win.y0,
             gw,
             gh,
+            full,
             mask,
         }
     }
@@ -206,6 +257,18 @@ impl<'a> Grown<'a> {
     /// order (the order of the sums is part of the result: keep it).
     #[inline]
     fn for_each(&self, win: &Window, mut f: impl FnMut(usize, usize, usize)) {
+        if self.full {
+            for gy in 0..self.gh {
+                let wy = self.oy + gy;
+                for gx in 0..self.gw {
+                    let i = wy * win.ww + self.ox + gx;
+                    if !win.excluded(i) {
+                        f(win.x0 + self.ox + gx, win.y0 + wy, i);
+                    }
+                }
+            }
+            return;
+        }
         for gy in 0..self.gh {
             let (wy, row) = (self.oy + gy, &self.mask[gy * self.gw..(gy + 1) * self.gw]);
             for (gx, _) in row.iter().enumerate().filter(|(_, g)| **g) {
@@ -228,13 +291,17 @@ fn centroid<T: Pixel>(
     c: &Component,
     grown: &Grown,
     local_bg: f64,
+    points: &mut Vec<GrownPixel>,
 ) -> Option<(f64, Point2<f64>)> {
     let (mut sw, mut sx, mut sy) = (0.0, 0.0, 0.0);
+    points.clear();
     grown.for_each(win, |x, y, i| {
         let d = win.values[i] - local_bg;
+        let (x, y) = (x as f64, y as f64);
+        points.push(GrownPixel { x, y, d });
         sw += d;
-        sx += d * x as f64;
-        sy += d * y as f64;
+        sx += d * x;
+        sy += d * y;
     });
     let inside = |p: &Point2<f64>| {
         p.x >= c.x0 as f64 && p.x <= c.x1 as f64 && p.y >= c.y0 as f64 && p.y <= c.y1 as f64
@@ -255,6 +322,15 @@ fn centroid<T: Pixel>(
     (sw > 0.0).then(|| (sw, Point2::new(sx / sw, sy / sw)))
 }
 
+/// One pixel of the grown region as [`centroid`] summed it: its coordinates and its
+/// background-subtracted value.
+#[derive(Debug, Clone, Copy)]
+struct GrownPixel {
+    x: f64,
+    y: f64,
+    d: f64,
+}
+
 /// Second-order statistics about the centroid over the grown region.
 struct Moments {
     /// `sum (x - cx)^2` and `sum (y - cy)^2` over the pixels: the centroid's noise is
@@ -266,18 +342,19 @@ struct Moments {
     elliptical: bool,
 }
 
-fn moments(win: &Window, grown: &Grown, centroid: &Point2<f64>, local_bg: f64) -> Moments {
+/// The moments over the grown pixels [`centroid`] recorded (the same pixels, values and
+/// order as a second pass over the grown region, without its mask and class tests).
+fn moments(points: &[GrownPixel], centroid: &Point2<f64>) -> Moments {
     let (mut vx, mut vy) = (0.0, 0.0);
     let (mut mxx, mut mxy, mut myy) = (0.0, 0.0, 0.0);
-    grown.for_each(win, |x, y, i| {
-        let (dx, dy) = (x as f64 - centroid.x, y as f64 - centroid.y);
+    for &GrownPixel { x, y, d } in points {
+        let (dx, dy) = (x - centroid.x, y - centroid.y);
         vx += dx * dx;
         vy += dy * dy;
-        let d = win.values[i] - local_bg;
         mxx += d * dx * dx;
         mxy += d * dx * dy;
         myy += d * dy * dy;
-    });
+    }
     let (tr, det) = (mxx + myy, mxx * myy - mxy * mxy);
     let disc = (0.25 * tr * tr - det).max(0.0).sqrt();
     let (l1, l2) = (0.5 * tr + disc, 0.5 * tr - disc);
@@ -347,19 +424,35 @@ fn fit_centre<T: Pixel>(win: &Window, start: &FitStart, s: &mut Samples) -> Opti
 /// has four low corners and carries no contour, so the tracer, told where the block lies,
 /// gives what it gives on the whole window, while a tiny spot's 9 x 9 window shrinks to
 /// 3 x 3 for it. No sample high: an empty block (no contour).
+///
+/// The box is found first, from the samples computed on the fly, and only the block is
+/// written (the tracer reads nothing else; `sub` keeps the window's layout, stale values
+/// outside the block): for a tiny spot that is 9 samples written instead of 81.
 fn contour_samples(win: &Window, background: f64, level: f64, sub: &mut Vec<f64>) -> Placement {
     let (mut bx0, mut by0, mut bx1, mut by1) = (usize::MAX, usize::MAX, 0, 0);
-    sub.clear();
-    sub.extend(win.values.iter().zip(win.class).map(|(v, &k)| {
+    let sample = |v: f64, k: Class| {
         if k == Class::Other {
             0.0
         } else {
             v - background
         }
-    }));
-    for (yy, row) in sub.chunks_exact(win.ww).enumerate() {
-        if let Some(first) = row.iter().position(|&s| s >= level) {
-            let last = row.iter().rposition(|&s| s >= level).unwrap_or(first);
+    };
+    // `sample(v, k) >= level`, with the other components' test (0 >= level) made once.
+    let other_high = 0.0 >= level;
+    let high = |(&v, &k): (&f64, &Class)| {
+        if k == Class::Other {
+            other_high
+        } else {
+            v - background >= level
+        }
+    };
+    let rows = win
+        .values
+        .chunks_exact(win.ww)
+        .zip(win.class.chunks_exact(win.ww));
+    for (yy, (values, class)) in rows.enumerate() {
+        if let Some(first) = values.iter().zip(class).position(high) {
+            let last = values.iter().zip(class).rposition(high).unwrap_or(first);
             (bx0, bx1) = (bx0.min(first), bx1.max(last));
             (by0, by1) = (by0.min(yy), yy);
         }
@@ -376,6 +469,14 @@ fn contour_samples(win: &Window, background: f64, level: f64, sub: &mut Vec<f64>
         let (bx1, by1) = ((bx1 + 1).min(win.ww - 1), (by1 + 1).min(win.wh - 1));
         (place.width, place.height) = (bx1 - bx0 + 1, by1 - by0 + 1);
         place.offset = [bx0, by0];
+        sub.resize(win.values.len(), 0.0);
+        for yy in by0..=by1 {
+            let r = yy * win.ww + bx0..=yy * win.ww + bx1;
+            let (values, class) = (&win.values[r.clone()], &win.class[r.clone()]);
+            for ((s, &v), &k) in sub[r].iter_mut().zip(values).zip(class) {
+                *s = sample(v, k);
+            }
+        }
     }
     place
 }
@@ -426,6 +527,7 @@ pub(super) fn measure<T: Pixel>(
         values,
         class,
         grown,
+        points,
         ring,
         samples,
         sub,
@@ -436,8 +538,8 @@ pub(super) fn measure<T: Pixel>(
     let local_bg = local_background(&win, c, bg, ring);
     let (peak, saturated) = peak_and_saturation(view, c);
     let grown = Grown::new(&win, c, grown);
-    let (sw, centroid) = centroid(view, &win, c, &grown, local_bg)?;
-    let m = moments(&win, &grown, &centroid, local_bg);
+    let (sw, centroid) = centroid(view, &win, c, &grown, local_bg, points)?;
+    let m = moments(points, &centroid);
     let centroid_std = [bg.noise * m.vx.sqrt() / sw, bg.noise * m.vy.sqrt() / sw];
     let touches_border = c.x0 == 0 || c.y0 == 0 || c.x1 == w - 1 || c.y1 == h - 1;
     let a0 = peak - local_bg;
@@ -515,4 +617,68 @@ pub(super) fn measure<T: Pixel>(
         contour,
         ellipse,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::components::{Run, Runs};
+
+    /// The regression guard of the full-box path of [`Grown::new`]: for every rectangle
+    /// component of up to 4 x 3 pixels at every place in a 9 x 8 window (clipped at its
+    /// edges, with other components' pixels excluded), it visits the pixels the mask
+    /// path visits, in the same order.
+    #[test]
+    fn full_box_grows_like_the_mask() {
+        let (ww, wh) = (9usize, 8usize);
+        let values = vec![0.0; ww * wh];
+        let class: Vec<Class> = (0..ww * wh)
+            .map(|i| {
+                if i % 7 == 3 {
+                    Class::Other
+                } else {
+                    Class::Free
+                }
+            })
+            .collect();
+        let win = Window {
+            x0: 10,
+            y0: 20,
+            x1: 10 + ww - 1,
+            y1: 20 + wh - 1,
+            ww,
+            wh,
+            values: &values,
+            class: &class,
+        };
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for (w, h) in [(1, 1), (2, 1), (1, 2), (2, 2), (3, 1), (4, 3)] {
+            for y in win.y0..=win.y1 + 1 - h {
+                for x in win.x0..=win.x1 + 1 - w {
+                    let runs: Vec<Run> = (y..y + h)
+                        .map(|y| Run {
+                            y,
+                            x0: x,
+                            x1: x + w,
+                        })
+                        .collect();
+                    let c = Component {
+                        runs: Runs::from(runs),
+                        area: w * h,
+                        x0: x,
+                        y0: y,
+                        x1: x + w - 1,
+                        y1: y + h - 1,
+                    };
+                    let (mut fast, mut general) = (Vec::new(), Vec::new());
+                    let g = Grown::new(&win, &c, &mut a);
+                    assert!(g.full);
+                    g.for_each(&win, |x, y, i| fast.push((x, y, i)));
+                    Grown::masked(&win, &c, &mut b)
+                        .for_each(&win, |x, y, i| general.push((x, y, i)));
+                    assert_eq!(fast, general, "{w} x {h} at ({x}, {y})");
+                }
+            }
+        }
+    }
 }
