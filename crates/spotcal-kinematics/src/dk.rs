@@ -188,7 +188,9 @@ pub(crate) fn reduce(geometry: &Geometry, q: &[f64; 3]) -> Result<Reduced> {
         beta: dot(&w, &b),
         gamma: dot(&w, &d),
         w_norm,
-        scale: (0..3).fold(1.0f64, |m, k| m.max(a[k].abs() + b[k].abs()).max(d[k].abs())),
+        scale: (0..3).fold(1.0f64, |m, k| {
+            m.max(a[k].abs() + b[k].abs()).max(d[k].abs())
+        }),
         a,
         b,
         d,
