@@ -163,9 +163,20 @@ fn local_background(win: &Window, c: &Component, bg: &Background, ring: &mut Vec
         ring.extend(full_row(wh - 1));
     }
     if ring.len() >= 4 {
-        median(ring)
+        ring_median(ring)
     } else {
         bg.at((c.x0 + c.x1) as f64 / 2.0, (c.y0 + c.y1) as f64 / 2.0)
+    }
+}
+
+/// The ring's [`median`], without the selection when every value has the same bits (a
+/// flat 8-bit background, every ring of the lattice bench: the selection was ~40 % of
+/// the local background's cost there); the selection would pick one of those equal
+/// values, so the answer is the same. Any differing value stops the check at once.
+fn ring_median(ring: &mut [f64]) -> f64 {
+    match ring.split_first() {
+        Some((&first, rest)) if rest.iter().all(|v| v.to_bits() == first.to_bits()) => first,
+        _ => median(ring),
     }
 }
 
