@@ -193,6 +193,9 @@ pub fn solve_pnp(
         });
     }
     let shape = Shape::of(object)?;
+    // The homography of the planar start (normalised image from centred plane
+    // coordinates), kept for the IPPE poses.
+    let mut homography = None;
     let (initial, init) = match config.initial_guess {
         Some(g) => {
             let t = g.translation.vector;
@@ -211,10 +214,9 @@ pub fn solve_pnp(
                 .map(|p| camera.normalized_from_pixel(p))
                 .collect::<Result<Vec<_>>>()?;
             if shape.planar {
-                (
-                    init_homography(object, &normalized, &shape)?,
-                    PnpInit::Homography,
-                )
+                let (start, h) = init_homography(object, &normalized, &shape)?;
+                homography = Some(h);
+                (start, PnpInit::Homography)
             } else if n < 6 {
                 return Err(GeometryError::NotEnoughPoints { needed: 6, got: n });
             } else {
@@ -233,12 +235,9 @@ pub fn solve_pnp(
     // one in 39 of 300 4-point draws of a 25 x 20 mm plate at 800 mm, f = 2048 px, with
     // 0.1 px noise), so both IPPE poses are refined as well and the best minimum kept.
     let mut alternative_rms_px = None;
-    let (problem, report) = if init == PnpInit::Homography {
+    let (problem, report) = if let Some(h) = &homography {
         let mut best = (problem, report);
-        for start in ippe_poses(object, pixels, camera, &shape)
-            .into_iter()
-            .flatten()
-        {
+        for start in ippe_poses(h, &shape).into_iter().flatten() {
             if !object.iter().all(|p| (start * p).z > 0.0) {
                 continue;
             }
@@ -340,37 +339,12 @@ fn refine<'a>(
 /// upper-left 2x2 block of `R_v^T R` is `A / gamma`, `A = B^-1 J`, `gamma` the larger
 /// singular value of `A`. The third row's first two entries complete its columns to
 /// unit length, with either sign: the two poses. The depth of the centroid is `1 / gamma`.
-fn ippe_poses(
-    object: &[Point3<f64>],
-    pixels: &[Point2<f64>],
-    camera: &Camera,
-    shape: &Shape,
-) -> [Option<Isometry3<f64>>; 2] {
-    ippe_pair(object, pixels, camera, shape).unwrap_or([None, None])
+fn ippe_poses(g: &Matrix3<f64>, shape: &Shape) -> [Option<Isometry3<f64>>; 2] {
+    ippe_pair(g, shape).unwrap_or([None, None])
 }
 
-fn ippe_pair(
-    object: &[Point3<f64>],
-    pixels: &[Point2<f64>],
-    camera: &Camera,
-    shape: &Shape,
-) -> Option<[Option<Isometry3<f64>>; 2]> {
-    let e = shape.axes;
-    let plane: Vec<Point2<f64>> = object
-        .iter()
-        .map(|p| {
-            let q = e.transpose() * (p - shape.centroid);
-            Point2::new(q.x, q.y)
-        })
-        .collect();
-    let normalized = pixels
-        .iter()
-        .map(|p| camera.normalized_from_pixel(p))
-        .collect::<Result<Vec<_>>>()
-        .ok()?;
-    let g = *homography::dlt(&normalized, &plane)
-        .ok()?
-        .image_from_plane();
+fn ippe_pair(g: &Matrix3<f64>, shape: &Shape) -> Option<[Option<Isometry3<f64>>; 2]> {
+    let g = *g;
     if g[(2, 2)].abs() < f64::EPSILON {
         return None;
     }
@@ -398,7 +372,7 @@ fn ippe_pair(
         b1 = -b1;
     }
     let t = Vector3::new(v.x, v.y, 1.0) / gamma;
-    let plane_from_object = isometry(&e.transpose(), &(-(e.transpose() * shape.centroid.coords)));
+    let plane_from_object = shape.plane_from_object();
     let pose = |sign: f64| {
         let c0 = Vector3::new(rt[(0, 0)], rt[(1, 0)], sign * b0);
         let c1 = Vector3::new(rt[(0, 1)], rt[(1, 1)], sign * b1);
@@ -417,6 +391,12 @@ struct Shape {
 }
 
 impl Shape {
+    /// Centred plane coordinates `E^T (X - c)` as a rigid map (z = 0 on the plane).
+    fn plane_from_object(&self) -> Isometry3<f64> {
+        let et = self.axes.transpose();
+        isometry(&et, &(-(et * self.centroid.coords)))
+    }
+
     fn of(points: &[Point3<f64>]) -> Result<Self> {
         let n = points.len() as f64;
         let centroid = Point3::from(points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / n);
@@ -528,12 +508,13 @@ fn init_dlt(object: &[Point3<f64>], normalized: &[Point2<f64>]) -> Result<Isomet
     Ok(isometry(&r, &t))
 }
 
-/// Zhang's homography initialisation for coplanar points.
+/// Zhang's homography initialisation for coplanar points: the start, and the homography
+/// (normalised image from centred plane coordinates) it came from.
 fn init_homography(
     object: &[Point3<f64>],
     normalized: &[Point2<f64>],
     shape: &Shape,
-) -> Result<Isometry3<f64>> {
+) -> Result<(Isometry3<f64>, Matrix3<f64>)> {
     // Plane coordinates: p_plane = E^T (X - c), E the principal axes.
     let e = shape.axes;
     let plane: Vec<Point2<f64>> = object
@@ -558,8 +539,7 @@ fn init_homography(
     let t: Vector3<f64> = h3 * lambda;
     // camera_from_object = camera_from_plane * plane_from_object.
     let camera_from_plane = isometry(&r, &t);
-    let plane_from_object = isometry(&e.transpose(), &(-(e.transpose() * shape.centroid.coords)));
-    Ok(camera_from_plane * plane_from_object)
+    Ok((camera_from_plane * shape.plane_from_object(), h))
 }
 
 fn isometry(r: &Matrix3<f64>, t: &Vector3<f64>) -> Isometry3<f64> {
@@ -823,7 +803,7 @@ mod tests {
                 .iter()
                 .map(|p| cam.normalized_from_pixel(p).unwrap())
                 .collect();
-            let init = init_homography(&object, &normalized, &shape).unwrap();
+            let (init, _) = init_homography(&object, &normalized, &shape).unwrap();
             let (_, single) = refine(&cam, &object, &px, &init, &PnpConfig::default()).unwrap();
             single_start_worse += usize::from(rms(&single.residuals, 4) > sol.rms_px + 1e-9);
         }

@@ -58,6 +58,8 @@ pub(crate) struct Fitted {
     /// image under a projective map is an ellipse whose centre is not the image of the
     /// disc's centre, and the predictions are those ellipse centres.
     pub radius: Option<f64>,
+    /// `map^-1`, when a radius is set: every prediction maps a disc's conic through it.
+    inverse: Option<Matrix3<f64>>,
 }
 
 impl Fitted {
@@ -65,7 +67,7 @@ impl Fitted {
     /// centre of the disc's image when a radius is known.
     pub fn predict(&self, x: &Point2<f64>) -> Option<Point2<f64>> {
         match self.radius {
-            Some(r) => disc_image_centre(&self.map, x, r),
+            Some(r) => disc_image_centre(&self.map, self.inverse.as_ref(), x, r),
             None => apply(&self.map, x),
         }
     }
@@ -90,8 +92,14 @@ impl Fitted {
 /// The centre of the ellipse that a disc of radius `r` centred at `x` maps to: the disc's
 /// conic `Q` becomes `H^-T Q H^-1`, whose centre solves its 2x2 linear part. (The image of
 /// the centre is off it by about `f (r/Z)^2 sin(2 tilt) / 2`: the perspective bias that
-/// a blob detector's centre carries.) Affine maps keep centres: `apply`.
-pub(crate) fn disc_image_centre(m: &Matrix3<f64>, x: &Point2<f64>, r: f64) -> Option<Point2<f64>> {
+/// a blob detector's centre carries.) Affine maps keep centres: `apply`. `inverse` is
+/// `m^-1`, computed once per map by the caller (`None`: `m` is singular).
+pub(crate) fn disc_image_centre(
+    m: &Matrix3<f64>,
+    inverse: Option<&Matrix3<f64>>,
+    x: &Point2<f64>,
+    r: f64,
+) -> Option<Point2<f64>> {
     if m[(2, 0)] == 0.0 && m[(2, 1)] == 0.0 {
         return apply(m, x);
     }
@@ -106,7 +114,7 @@ pub(crate) fn disc_image_centre(m: &Matrix3<f64>, x: &Point2<f64>, r: f64) -> Op
         -x.y,
         x.x * x.x + x.y * x.y - r * r,
     );
-    let hi = m.try_inverse()?;
+    let hi = inverse?;
     let c = hi.transpose() * q * hi;
     let a = Matrix2::new(c[(0, 0)], c[(0, 1)], c[(1, 0)], c[(1, 1)]);
     let centre = -(a.try_inverse()? * nalgebra::Vector2::new(c[(0, 2)], c[(1, 2)]));
@@ -137,16 +145,19 @@ pub(crate) fn fit(
     else {
         return Some(first);
     };
+    let first_inverse = first.map.try_inverse();
     let corrected: Vec<Point2<f64>> = src
         .iter()
         .zip(dst)
         .map(|(x, y)| {
-            let bias = disc_image_centre(&first.map, x, r)? - apply(&first.map, x)?;
+            let bias = disc_image_centre(&first.map, first_inverse.as_ref(), x, r)?
+                - apply(&first.map, x)?;
             Some(y - bias)
         })
         .collect::<Option<_>>()?;
     let mut second = fit_points(model, src, &corrected, w)?;
     second.radius = Some(r);
+    second.inverse = second.map.try_inverse();
     second.residuals = src
         .iter()
         .zip(dst)
@@ -221,6 +232,7 @@ fn fit_points(
         map,
         residuals,
         radius: None,
+        inverse: None,
     })
 }
 

@@ -210,13 +210,20 @@ struct Grown<'a> {
     mask: &'a [bool],
 }
 
+/// The component's bounding box grown by [`GROW`], clipped to the window, inclusive:
+/// `[x0, y0, x1, y1]` in frame pixels.
+fn grown_box(win: &Window, c: &Component) -> [usize; 4] {
+    [
+        c.x0.saturating_sub(GROW).max(win.x0),
+        c.y0.saturating_sub(GROW).max(win.y0),
+        (c.x1 + GROW).min(win.x1),
+        (c.y1 + GROW).min(win.y1),
+    ]
+}
+
 impl<'a> Grown<'a> {
     fn new(win: &Window, c: &Component, mask: &'a mut Vec<bool>) -> Self {
-        let (bx0, by0) = (
-            c.x0.saturating_sub(GROW).max(win.x0),
-            c.y0.saturating_sub(GROW).max(win.y0),
-        );
-        let (bx1, by1) = ((c.x1 + GROW).min(win.x1), (c.y1 + GROW).min(win.y1));
+        let [bx0, by0, bx1, by1] = grown_box(win, c);
         let (gw, gh) = (bx1 - bx0 + 1, by1 - by0 + 1);
         mask.clear();
         let full = c.area == (c.x1 - c.x0 + 1) * (c.y1 - c.y0 + 1);
@@ -235,11 +242,7 @@ impl<'a> Grown<'a> {
 
     /// The general path of [`Grown::new`]: the dilation as a mask over the box.
     fn masked(win: &Window, c: &Component, mask: &'a mut Vec<bool>) -> Self {
-        let (bx0, by0) = (
-            c.x0.saturating_sub(GROW).max(win.x0),
-            c.y0.saturating_sub(GROW).max(win.y0),
-        );
-        let (bx1, by1) = ((c.x1 + GROW).min(win.x1), (c.y1 + GROW).min(win.y1));
+        let [bx0, by0, bx1, by1] = grown_box(win, c);
         let (gw, gh) = (bx1 - bx0 + 1, by1 - by0 + 1);
         let full = false;
         mask.clear();
