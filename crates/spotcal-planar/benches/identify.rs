@@ -10,9 +10,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::Point2;
 use spotcal_planar::identify::{self, Handedness, IdentifyConfig, Observation};
-use spotcal_planar::{Led, LedLayout};
 use spotcal_spots::{Detector, DetectorConfig, Frame, Polarity};
 
 fn bench(c: &mut Criterion) {
@@ -30,13 +28,7 @@ fn bench(c: &mut Criterion) {
         .iter()
         .map(|s| Observation::from_spot(s, s.centre, 0.05))
         .collect();
-    let leds = (0..45 * 28)
-        .map(|i| Led {
-            id: format!("d{}_{}", i / 45, i % 45),
-            position: Point2::new(0.5 * (i % 45) as f64, 0.5 * (i / 45) as f64),
-        })
-        .collect();
-    let layout = LedLayout::new(0.1, leds).unwrap();
+    let layout = spotcal_testkit::planar::ukatc_layout();
     let cfg = IdentifyConfig::default().handedness(Handedness::Any);
     c.bench_function("identify/ukatc_1260", |b| {
         b.iter(|| identify::in_image(black_box(&obs), &layout, &cfg).unwrap())

@@ -207,13 +207,7 @@ fn ukatc_dot_grid_is_identified() {
         .iter()
         .map(|s| Observation::from_spot(s, s.centre, 0.05))
         .collect();
-    let leds = (0..45 * 28)
-        .map(|i| Led {
-            id: format!("d{}_{}", i / 45, i % 45),
-            position: Point2::new(0.5 * (i % 45) as f64, 0.5 * (i / 45) as f64),
-        })
-        .collect();
-    let layout = LedLayout::new(0.1, leds).unwrap();
+    let layout = spotcal_testkit::planar::ukatc_layout();
     let t = std::time::Instant::now();
     let id = identify::in_image(
         &obs,

@@ -54,3 +54,15 @@ pub fn image_from_ff(tilt_deg: f64) -> Matrix3<f64> {
             cam.translation.vector,
         ])
 }
+
+/// The real ukatc dot grid's layout (`../shared/realdata/ukatc-dotgrid/`): 45 x 28 dots at
+/// 0.5 mm pitch, radius 0.1 mm, ids `d{row}_{column}`.
+pub fn ukatc_layout() -> LedLayout {
+    let leds = (0..45 * 28)
+        .map(|i| Led {
+            id: format!("d{}_{}", i / 45, i % 45),
+            position: Point2::new(0.5 * (i % 45) as f64, 0.5 * (i / 45) as f64),
+        })
+        .collect();
+    LedLayout::new(0.1, leds).unwrap()
+}
