@@ -10,7 +10,8 @@ bench DIR
     Times cv2.threshold + cv2.connectedComponentsWithStats (8-connectivity) on the
     PNG frames that `cargo run --release -p spotcal-spots --example bench_frames -- DIR`
     writes (the frames of `benches/detect.rs`), median of 50 runs, with OpenCV's
-    default thread count and with one thread (spotcal's detector is single-threaded).
+    default thread count and with one thread (spotcal measures crowded frames on one
+    thread per core by default; `detect/isolated_262k_one_thread` is its one-thread run).
     The thresholds are fixed levels between background and spots (20 DN on the LED
     frame, whose background is 12 DN; 100 DN on the lattice of 200 DN spots on 10 DN):
     any level in between gives the same components.

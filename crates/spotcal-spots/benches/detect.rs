@@ -9,7 +9,9 @@
 //!
 //! `detect/isolated_262k`: 1024 x 1024, 262,144 one-pixel spots (200 DN on 10 DN, at the
 //! odd rows and columns: a lattice every other pixel), `min_area(1)`: the spot count at
-//! which each spot's measurement must cost its window and nothing more. The same frames
+//! which each spot's measurement must cost its window and nothing more; measured by the
+//! default's threads (one per core) and, as `detect/isolated_262k_one_thread`, by one;
+//! `detect/isolated_262k_into` reuses one output vector (`Detector::detect_view_into`). The same frames
 //! as PNG for the OpenCV baseline: `cargo run --release -p spotcal-spots --example
 //! bench_frames -- DIR`, then `tools/opencv_baseline/detect_baseline.py bench DIR`.
 
@@ -67,6 +69,16 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("isolated_262k", |b| {
         b.iter(|| d.detect_view(black_box(&lattice_view)))
+    });
+    // The same on one measuring thread: the baseline of the default's threads.
+    let d1 = Detector::new(DetectorConfig::default().min_area(1).threads(1)).expect("valid");
+    g.bench_function("isolated_262k_one_thread", |b| {
+        b.iter(|| d1.detect_view(black_box(&lattice_view)))
+    });
+    // Into one reused vector, as a loop over a video's frames would.
+    let mut spots = Vec::new();
+    g.bench_function("isolated_262k_into", |b| {
+        b.iter(|| d.detect_view_into(black_box(&lattice_view), &mut spots))
     });
     g.sample_size(100);
     g.bench_function("background", |b| {

@@ -24,7 +24,9 @@ pub mod contour;
 pub mod ellipse;
 
 pub use background::Background;
-pub use detector::{CentreChoice, Detector, DetectorConfig, LaserConfig, Polarity, Threshold};
+pub use detector::{
+    CentreChoice, Detector, DetectorConfig, LaserConfig, MAX_THREADS, Polarity, Threshold,
+};
 pub use error::{Result, SpotsError};
 pub use frame::{Frame, FrameView, Pixel};
 pub use spot::{CentreMethod, Spot};

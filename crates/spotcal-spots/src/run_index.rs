@@ -22,17 +22,24 @@ struct Entry {
     comp: usize,
 }
 
-/// The runs of a list of components, bucketed by row.
+/// The runs of a list of components, bucketed by row. Read-only once built: each
+/// measuring thread queries it through its own [`RunCursor`].
 #[derive(Debug, Clone, Default)]
 pub(crate) struct RunIndex {
     /// Entries of row `y` are `entries[row_start[y]..row_start[y + 1]]`.
     row_start: Vec<usize>,
     entries: Vec<Entry>,
-    /// Per row, where the previous query's first run was (an index into `entries`; it
-    /// starts at the row's end, the building's fill pointer, so costs no pass): the next
-    /// query starts its search there. Components are measured in raster order, so the
-    /// windows of consecutive spots overlap and the answer is a step or two away, where
-    /// a binary search over a row of a dense lattice (512 runs) costs ten probes.
+}
+
+/// A reader of a [`RunIndex`] that remembers, per row, where its previous query's first
+/// run was, and starts the next query's search there. Components are measured in raster
+/// order, so the windows of consecutive spots overlap and the answer is a step or two
+/// away, where a binary search over a row of a dense lattice (512 runs) costs ten probes.
+/// Any hint gives the same answer, so cursors starting anywhere in the frame agree.
+#[derive(Debug, Clone)]
+pub(crate) struct RunCursor<'a> {
+    index: &'a RunIndex,
+    /// Per row, an index into `entries`; it starts at the row's end.
     hint: Vec<usize>,
 }
 
@@ -78,13 +85,19 @@ impl RunIndex {
                 row.sort_unstable_by_key(|e| e.x0);
             }
         }
-        Self {
-            row_start,
-            entries,
-            hint: fill,
-        }
+        Self { row_start, entries }
     }
 
+    /// A fresh cursor over the index.
+    pub(crate) fn cursor(&self) -> RunCursor<'_> {
+        RunCursor {
+            index: self,
+            hint: self.row_start.get(1..).unwrap_or_default().to_vec(),
+        }
+    }
+}
+
+impl RunCursor<'_> {
     /// Call `mark(y, xa, xb)` for every run piece `[xa, xb)` in row `y` inside the
     /// inclusive box `[x0, x1] x [y0, y1]` that belongs to an indexed component other than
     /// `skip`.
@@ -94,17 +107,15 @@ impl RunIndex {
         [x0, y0, x1, y1]: [usize; 4],
         mut mark: impl FnMut(usize, usize, usize),
     ) {
-        // Rows of the box that the table holds (`hint` has one entry per row and one more).
-        let end = y1
-            .saturating_add(1)
-            .min(self.row_start.len().saturating_sub(1))
-            .min(self.hint.len());
+        let RunIndex { row_start, entries } = self.index;
+        // Rows of the box that the table holds (`hint` has one entry per row).
+        let end = y1.saturating_add(1).min(self.hint.len());
         for y in y0..end {
-            let (a, b) = (self.row_start[y], self.row_start[y + 1]);
+            let (a, b) = (row_start[y], row_start[y + 1]);
             if a == b {
                 continue;
             }
-            let row = &self.entries[a..b];
+            let row = &entries[a..b];
             // First run that ends after x0 (runs are disjoint: x1 is sorted as x0 is).
             let first = first_ending_after(row, x0, self.hint[y].saturating_sub(a));
             self.hint[y] = a + first;
@@ -213,7 +224,8 @@ mod tests {
             "###..#...#",
             "....##..#.",
         ]);
-        let mut index = RunIndex::new(&comps, 5);
+        let index = RunIndex::new(&comps, 5);
+        let mut index = index.cursor();
         for skip in 0..comps.len() {
             for bbox in [[0, 0, 9, 4], [2, 1, 6, 3], [9, 0, 9, 4], [3, 2, 3, 2]] {
                 let mut got = Vec::new();

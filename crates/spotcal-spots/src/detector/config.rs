@@ -3,6 +3,32 @@
 
 use crate::{Result, SpotsError};
 
+/// Most measuring threads a configuration may ask for.
+pub const MAX_THREADS: usize = 256;
+/// Threads used when [`DetectorConfig::threads`] is 0 are at most this many.
+const AUTO_THREADS_CAP: usize = 8;
+/// Components a measuring thread is given at least.
+const MIN_COMPONENTS_PER_THREAD: usize = 512;
+
+/// The threads that measure `components` components when `requested` are asked for
+/// (0 = one per available core): at least one, and no more than give each thread
+/// [`MIN_COMPONENTS_PER_THREAD`].
+pub(super) fn measuring_threads(requested: usize, components: usize) -> usize {
+    let most = components / MIN_COMPONENTS_PER_THREAD;
+    if most <= 1 || requested == 1 {
+        // The usual frame: no need to ask the system for its cores (which reads cgroup
+        // files on Linux).
+        return 1;
+    }
+    let wanted = match requested {
+        0 => std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .min(AUTO_THREADS_CAP),
+        n => n,
+    };
+    wanted.min(most).max(1)
+}
+
 /// How the detection threshold is chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -114,6 +140,12 @@ pub struct DetectorConfig {
     /// Split components holding several peaks (max-tree deblending; parts need
     /// `min_area` pixels, 5 noise sigmas of rise and 1 % of the flux). Default true.
     pub deblend: bool,
+    /// Threads measuring the spots, 0 = one per available core
+    /// ([`std::thread::available_parallelism`], at most 8). Frames with fewer than 512
+    /// components per thread use fewer threads (one for a usual LED frame): starting a
+    /// thread costs more than measuring a few hundred spots. The spots are the same, byte
+    /// for byte, for every thread count. Default 0.
+    pub threads: usize,
 }
 
 impl Default for DetectorConfig {
@@ -132,6 +164,7 @@ impl Default for DetectorConfig {
             contours: true,
             laser: None,
             deblend: true,
+            threads: 0,
         }
     }
 }
@@ -205,6 +238,11 @@ impl DetectorConfig {
         self.deblend = on;
         self
     }
+    /// Set the number of measuring threads (0 = one per available core).
+    pub fn threads(mut self, n: usize) -> Self {
+        self.threads = n;
+        self
+    }
     /// Switch to laser mode.
     pub fn laser(mut self, l: LaserConfig) -> Self {
         self.laser = Some(l);
@@ -247,6 +285,12 @@ impl DetectorConfig {
             && t < 8
         {
             return bad("tile", format!("must be at least 8 px, got {t}"));
+        }
+        if self.threads > MAX_THREADS {
+            return bad(
+                "threads",
+                format!("must be at most {MAX_THREADS}, got {}", self.threads),
+            );
         }
         if let Some(l) = self.laser {
             if !(l.smoothing_sigma.is_finite() && (0.0..=50.0).contains(&l.smoothing_sigma)) {

@@ -26,7 +26,7 @@ use crate::contour::{ContourScratch, Placement, trace_contours};
 use crate::disc_fit::{DiscFit, DiscStart, Samples, fit_disc};
 use crate::ellipse::{Ellipse, fit_ellipse};
 use crate::frame::{FrameView, Pixel};
-use crate::run_index::RunIndex;
+use crate::run_index::RunCursor;
 use crate::spot::{CentreMethod, Spot};
 
 /// Pixels the grown region adds around the component (Chebyshev distance), so that the
@@ -80,7 +80,7 @@ impl<'a> Window<'a> {
     /// are written into `values` and `class`.
     fn around<T: Pixel>(
         view: &FrameView<'_, T>,
-        index: &mut RunIndex,
+        index: &mut RunCursor<'_>,
         (c, idx): (&Component, usize),
         margin: usize,
         values: &'a mut Vec<f64>,
@@ -531,7 +531,7 @@ pub(crate) fn half_level_outline(
 pub(super) fn measure<T: Pixel>(
     view: &FrameView<'_, T>,
     bg: &Background,
-    index: &mut RunIndex,
+    index: &mut RunCursor<'_>,
     (comps, idx): (&[Component], usize),
     cfg: &DetectorConfig,
     scratch: &mut Scratch,
