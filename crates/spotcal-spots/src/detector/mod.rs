@@ -225,23 +225,28 @@ impl Detector {
                     (to_helper, from_helper)
                 })
                 .collect();
-            let mut buffers: Vec<Vec<Spot>> = (1..threads)
-                .map(|_| Vec::with_capacity(ROUND_PER_THREAD))
-                .collect();
-            for start in (0..comps.len()).step_by(round) {
-                for (t, ((to_helper, _), buf)) in helpers.iter().zip(&mut buffers).enumerate() {
+            // Each helper holds two rounds of work, so that it measures the next while
+            // this thread appends its last part.
+            let starts: Vec<usize> = (0..comps.len()).step_by(round).collect();
+            for &start in starts.iter().take(2) {
+                for (t, (to_helper, _)) in helpers.iter().enumerate() {
                     // A helper stops only when this thread drops its channel.
-                    let _ = to_helper.send((piece(start, t + 1), std::mem::take(buf)));
+                    let buf = Vec::with_capacity(ROUND_PER_THREAD);
+                    let _ = to_helper.send((piece(start, t + 1), buf));
                 }
+            }
+            for (k, &start) in starts.iter().enumerate() {
                 measure_range(&mut cursor, &mut scratch, piece(start, 0), spots);
-                for ((_, from_helper), buf) in helpers.iter().zip(&mut buffers) {
+                for (t, (to_helper, from_helper)) in helpers.iter().enumerate() {
                     // A helper that panicked closed its channel: the scope re-raises the
                     // panic when it joins the helpers.
                     let Ok(mut part) = from_helper.recv() else {
                         return;
                     };
                     spots.append(&mut part);
-                    *buf = part;
+                    if let Some(&next) = starts.get(k + 2) {
+                        let _ = to_helper.send((piece(next, t + 1), part));
+                    }
                 }
             }
         });
