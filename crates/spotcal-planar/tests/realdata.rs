@@ -60,7 +60,7 @@ fn visp_circle_grid_homography_residuals() {
             / img.len() as f64)
             .sqrt();
         eprintln!(
-            "circles-0{k}: {} of 36 circles identified, homography RMS {:.3} px, {:.3} mm",
+            "circles-0{k}: {} of 36 circles identified, homography RMS {:.5} px, {:.3} mm",
             id.matches.len(),
             ml.rms_px,
             rms_mm
@@ -68,12 +68,10 @@ fn visp_circle_grid_homography_residuals() {
         // The anchor: OpenCV 5.1 findCirclesGrid finds all 36, and a homography from the
         // grid to its centres leaves these RMS (tools/opencv_baseline/detect_baseline.py
         // circles; the same with spotcal's ML homography on OpenCV's centres). The
-        // residual is mostly lens distortion (k1 = 0.03), so centres a few hundredths of a
-        // pixel apart fit it 1 % better or worse. At or below OpenCV in four photos; in
-        // circles-03 1.1 % above (0.2601 px): a known shortfall (a background slope in the
-        // disc fit gets 03 below OpenCV but 01 above it), held to where it is.
-        let opencv = [0.2368, 0.3394, 0.2573, 0.3485, 0.3084][k - 1];
-        let allowed = [1.0, 1.0, 1.011, 1.0, 1.0][k - 1];
+        // residual is mostly the print and the lens, not the centres, so centres a few
+        // hundredths of a pixel apart fit it 1 % better or worse: spotcal's must fit it no
+        // worse in every photo.
+        let opencv = [0.23676, 0.33943, 0.25727, 0.34847, 0.30840][k - 1];
         assert_eq!(
             id.matches.len(),
             36,
@@ -81,7 +79,7 @@ fn visp_circle_grid_homography_residuals() {
             id.matches.len()
         );
         assert!(
-            ml.rms_px <= allowed * opencv,
+            ml.rms_px <= opencv,
             "circles-0{k}: {} px against OpenCV's {opencv} px",
             ml.rms_px
         );

@@ -343,7 +343,7 @@ fn visp_circle_grids_give_the_36_circles_once_each() {
     use spotcal_geometry::homography;
     // OpenCV 5.1 findCirclesGrid((6, 6), SYMMETRIC) centres through cv2.findHomography
     // (tools/opencv_baseline/detect_baseline.py circles): RMS px per photo.
-    let opencv_rms = [0.237, 0.339, 0.257, 0.348, 0.308];
+    let opencv_rms = [0.23676, 0.33943, 0.25727, 0.34847, 0.30840];
     for (k, cv) in opencv_rms.iter().enumerate() {
         let name = format!("visp-circles/circles-0{}.jpg", k + 1);
         let Some((_, spots)) = detect(&name, DetectorConfig::default().polarity(Polarity::Dark))
@@ -363,10 +363,9 @@ fn visp_circle_grids_give_the_36_circles_once_each() {
             .collect();
         let fit = homography::estimate(&centres, &plane).unwrap();
         let rms = fit.homography.rms_image_error(&centres, &plane).unwrap();
-        eprintln!("{name}: 36/36 circles, homography RMS {rms:.3} px (OpenCV {cv:.3})");
-        // No worse than OpenCV's centres, to the third decimal the RMS is quoted at
-        // (photo 3 measures 0.260 against 0.257: 1 %).
-        assert!(rms <= cv * 1.02, "{name}: RMS {rms} vs OpenCV {cv}");
+        eprintln!("{name}: 36/36 circles, homography RMS {rms:.5} px (OpenCV {cv:.5})");
+        // No worse than OpenCV's centres in any photo.
+        assert!(rms <= *cv, "{name}: RMS {rms} vs OpenCV {cv}");
     }
 }
 

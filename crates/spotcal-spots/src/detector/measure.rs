@@ -354,6 +354,10 @@ struct Moments {
     /// Whether the intensity moments' axis ratio is below 0.98: fit the elliptical model
     /// (an LED seen at >= ~11 degrees).
     elliptical: bool,
+    /// The intensity moments' shape, inverted and scaled to unit determinant
+    /// (`[nxx, nxy, nyy]`): `q^T N q` is the squared radius of the moment ellipse through
+    /// `q` that has the same area as the circle of that radius.
+    shape: [f64; 3],
 }
 
 /// The moments over the grown pixels [`centroid`] recorded (the same pixels, values and
@@ -372,10 +376,18 @@ fn moments(points: &[GrownPixel], centroid: &Point2<f64>) -> Moments {
     let (tr, det) = (mxx + myy, mxx * myy - mxy * mxy);
     let disc = (0.25 * tr * tr - det).max(0.0).sqrt();
     let (l1, l2) = (0.5 * tr + disc, 0.5 * tr - disc);
+    let elliptical = !(l1 > 0.0 && l2 > 0.0 && (l2 / l1).sqrt() >= 0.98);
+    let shape = if elliptical && det > 0.0 {
+        let k = 1.0 / det.sqrt();
+        [myy * k, -mxy * k, mxx * k]
+    } else {
+        [1.0, 0.0, 1.0]
+    };
     Moments {
         vx,
         vy,
-        elliptical: !(l1 > 0.0 && l2 > 0.0 && (l2 / l1).sqrt() >= 0.98),
+        elliptical,
+        shape,
     }
 }
 
@@ -387,11 +399,17 @@ struct FitStart {
     background: f64,
     noise: f64,
     elliptical: bool,
+    /// [`Moments::shape`]: the band follows the moment ellipse.
+    shape: [f64; 3],
 }
 
 /// The blurred-disc fit on the edge band (+-2 px about the starting radius: it holds the
 /// blurred edge, 2.4 sigma for the usual 0.8-1 px edge width, and the plateau and
-/// background pixels that fix the amplitude and background), kept only if plausible.
+/// background pixels that fix the amplitude and background), kept only if plausible. The
+/// band follows the moment ellipse of the spot's area: a circle of the area's radius
+/// leaves out the outer edge along a foreshortened disc's major axis and cuts into the
+/// plateau along its minor axis (on ViSP's `circles-03` that moved three small discs
+/// near the paper's edge by 0.04-0.06 px).
 fn fit_centre<T: Pixel>(win: &Window, start: &FitStart, s: &mut Samples) -> Option<DiscFit> {
     let band = 2.0;
     s.x.clear();
@@ -401,7 +419,11 @@ fn fit_centre<T: Pixel>(win: &Window, start: &FitStart, s: &mut Samples) -> Opti
         for xx in 0..win.ww {
             let i = yy * win.ww + xx;
             let (px, py) = ((win.x0 + xx) as f64, (win.y0 + yy) as f64);
-            let rho = ((px - start.centroid.x).powi(2) + (py - start.centroid.y).powi(2)).sqrt();
+            let (dx, dy) = (px - start.centroid.x, py - start.centroid.y);
+            let [nxx, nxy, nyy] = start.shape;
+            let rho = (nxx * dx * dx + 2.0 * nxy * dx * dy + nyy * dy * dy)
+                .max(0.0)
+                .sqrt();
             if win.excluded(i) || win.values[i] >= T::MAX || (rho - start.radius).abs() > band {
                 continue;
             }
@@ -574,6 +596,7 @@ pub(super) fn measure<T: Pixel>(
                 background: local_bg,
                 noise: bg.noise,
                 elliptical: m.elliptical,
+                shape: m.shape,
             },
             samples,
         )
