@@ -205,3 +205,36 @@ fn bad_input_exits_2_with_one_line() {
     let v = json(&spotcal(&["detect", flat.to_str().unwrap()]));
     assert_eq!(centres(&v, 0).len(), 0);
 }
+
+/// `--threads`: a crowded frame (2,500 spots) gives the same JSON on one and two
+/// measuring threads; an out-of-range count is refused naming the option.
+#[test]
+fn threads_give_the_same_spots() {
+    let p = dir().join("crowded.png");
+    image::GrayImage::from_fn(200, 200, |x, y| {
+        let on = x % 4 == 1 && y % 4 == 1;
+        Luma([if on {
+            120 + ((x * 7 + y * 13) % 100) as u8
+        } else {
+            10
+        }])
+    })
+    .save(&p)
+    .unwrap();
+    let path = p.to_str().unwrap();
+    let run = |threads: &str| {
+        json(&spotcal(&[
+            "detect",
+            path,
+            "--min-area",
+            "1",
+            "--threads",
+            threads,
+        ]))
+    };
+    let one = run("1");
+    assert_eq!(one["images"][0]["spots"].as_array().unwrap().len(), 2500);
+    assert_eq!(run("2"), one);
+    assert_eq!(run("0"), one);
+    assert_bad_input(&spotcal(&["detect", path, "--threads", "300"]), "--threads");
+}

@@ -199,8 +199,8 @@ impl Detector {
         // consecutive pieces measured on their own threads and joined in order give the
         // same spots, byte for byte, as one thread. The pieces are handed out in rounds,
         // so that this thread writes its share straight into `spots` and each helper's
-        // share passes through one small buffer that is reused (a helper's whole share of
-        // a crowded frame, tens of megabytes, would be mapped afresh on every call).
+        // share passes through two small buffers that are reused (a helper's whole share
+        // of a crowded frame, tens of megabytes, would be mapped afresh on every call).
         let round = threads * ROUND_PER_THREAD;
         let piece = |start: usize, t: usize| {
             let a = (start + t * ROUND_PER_THREAD).min(comps.len());

@@ -1,5 +1,5 @@
 //! `spotcal detect IMAGE... [--min-area PX] [--max-area PX] [--threshold auto|otsu|VALUE]
-//! [--polarity bright|dark] [--laser] [--overlay FILE.png] [--contours]`.
+//! [--polarity bright|dark] [--laser] [--overlay FILE.png] [--contours] [--threads N]`.
 
 use std::path::{Path, PathBuf};
 
@@ -46,6 +46,11 @@ pub(crate) struct Args {
     /// Smallest spot amplitude above its local background, DN.
     #[arg(long, value_name = "DN")]
     min_contrast: Option<f64>,
+    /// Threads measuring the spots of a crowded frame (0 = one per core, at most 8). The
+    /// spots are the same for every count.
+    #[arg(long, value_name = "N", default_value_t = 0,
+          value_parser = clap::value_parser!(u16).range(0..=256))]
+    threads: u16,
     /// Draw centres and contours on the image and write it as PNG (with several images,
     /// `-N` is added before the extension, N = 1, 2, ...).
     #[arg(long, value_name = "FILE.png")]
@@ -92,7 +97,7 @@ fn config(a: &Args) -> Result<DetectorConfig, Failure> {
     if a.laser {
         c = c.laser(LaserConfig::default());
     }
-    Ok(c)
+    Ok(c.threads(usize::from(a.threads)))
 }
 
 fn overlay_path(base: &Path, index: usize, count: usize) -> PathBuf {
