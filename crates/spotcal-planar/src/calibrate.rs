@@ -197,6 +197,8 @@ pub fn calibrate(
         (Some(_), n) if n < 5 => CalibrationMethod::CameraPose,
         _ => config.method,
     };
+    // The image points the map is fitted to (bias-corrected centres for `CentreMl`).
+    let mut img_model = img.clone();
     let (ff_from_image, covariance, radius_offset) = match method {
         CalibrationMethod::ClosedForm => (closed, None, None),
         CalibrationMethod::CentreMl => {
@@ -205,7 +207,24 @@ pub fn calibrate(
             } else {
                 MlConfig::default().pixel_sigma(sigma_px)
             };
-            let est = refine_ml(&closed, &img, &ff, &ml)?;
+            let mut est = refine_ml(&closed, &img, &ff, &ml)?;
+            // The centres are the images' centres of the discs, not the images of their
+            // centres: off by the perspective bias, about f (R/Z)^2 sin(2 tilt) / 2 px.
+            // Fit the map to centres corrected by the bias the current map predicts; it
+            // varies slowly with the map, so two rounds leave nothing measurable.
+            for _ in 0..2 {
+                let corrected = unbiased(
+                    &img,
+                    &ff,
+                    est.homography.image_from_plane(),
+                    layout.radius(),
+                )
+                .ok_or_else(|| PlanarError::Degenerate {
+                    reason: "an LED's disc has no image".into(),
+                })?;
+                est = refine_ml(&est.homography, &corrected, &ff, &ml)?;
+                img_model = corrected;
+            }
             let cov = est.covariance.as_ref().map(|c| c.plane_from_image());
             (est.homography, cov, None)
         }
@@ -230,7 +249,7 @@ pub fn calibrate(
         }
     };
     let (mut ss_mm, mut ss_px) = (0.0, 0.0);
-    for (p, x) in img.iter().zip(&ff) {
+    for (p, x) in img_model.iter().zip(&ff) {
         let q = ff_from_image
             .to_plane(p)
             .ok_or_else(|| PlanarError::Degenerate {
@@ -360,6 +379,27 @@ fn contours_of(
                 contour_px,
                 centre_px: Some(undistort(camera, &s.centre)?),
             })
+        })
+        .collect()
+}
+
+/// `centres` (images of discs of `radius` centred at `ff`) less the perspective bias that
+/// `image_from_ff` predicts for each: the images of the discs' centres. `None` when a disc
+/// has no finite image.
+pub(crate) fn unbiased(
+    centres: &[Point2<f64>],
+    ff: &[Point2<f64>],
+    image_from_ff: &nalgebra::Matrix3<f64>,
+    radius: f64,
+) -> Option<Vec<Point2<f64>>> {
+    let inverse = image_from_ff.try_inverse();
+    centres
+        .iter()
+        .zip(ff)
+        .map(|(c, x)| {
+            let bias = identify::disc_image_centre(image_from_ff, inverse.as_ref(), x, radius)?
+                - identify::apply_map(image_from_ff, x)?;
+            Some(c - bias)
         })
         .collect()
 }

@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, Matrix2, Matrix3, Point2, SMatrix};
 use spotcal_spots::Spot;
 
 use crate::PlanarPose;
-use crate::calibrate::{Calibration, CalibrationMethod, undistort};
+use crate::calibrate::{Calibration, CalibrationMethod, unbiased, undistort};
 use crate::identify::{self, IdentifyConfig, Observation};
 use crate::pose::fit_pose;
 use crate::{PlanarError, Result};
@@ -149,7 +149,31 @@ pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Resul
         let chd = DMatrix::from_fn(8, 8, |r, c| ch[(r, c)]);
         cov += &j_h * chd * j_h.transpose();
     }
-    let fit = fit_pose(&ee, &ff, &cov)?;
+    let mut fit = fit_pose(&ee, &ff, &cov)?;
+    if !use_contours {
+        // Blob centres are the images' centres of the discs: correct them for the
+        // perspective bias at the LEDs' fitted positions and fit again (the bias varies
+        // slowly with the pose: two rounds leave nothing measurable).
+        let radius = cal.layout.radius();
+        for _ in 0..2 {
+            let at: Vec<Point2<f64>> = ee.iter().map(|p| fit.pose.apply(p)).collect();
+            let seen: Vec<Point2<f64>> = id.matches.iter().map(|m| centres[m.spot]).collect();
+            let corrected =
+                unbiased(&seen, &at, h.image_from_plane(), radius).ok_or_else(|| {
+                    PlanarError::Degenerate {
+                        reason: "an LED's disc has no image".into(),
+                    }
+                })?;
+            let ff: Vec<Point2<f64>> = corrected
+                .iter()
+                .map(|p| ff_point(&g, p).map(|f| f.position))
+                .collect::<Option<_>>()
+                .ok_or_else(|| PlanarError::Degenerate {
+                    reason: "a spot maps to infinity on the plane".into(),
+                })?;
+            fit = fit_pose(&ee, &ff, &cov)?;
+        }
+    }
     Ok(PoseMeasurement {
         pose: fit.pose,
         covariance: fit.covariance,

@@ -34,6 +34,7 @@
 mod image;
 mod lattice;
 mod model;
+pub(crate) use model::{apply as apply_map, disc_image_centre};
 mod plane;
 mod spatial;
 mod verify;
