@@ -18,10 +18,15 @@ use crate::{PlanarError, Result};
 pub enum CalibrationMethod {
     /// The closed form on the blob centres only.
     ClosedForm,
-    /// Maximum likelihood on the blob centres (image reprojection error).
+    /// Maximum likelihood on the blob centres (image reprojection error), each centre
+    /// modelled as the centre of its disc's image (the perspective bias). The default: on
+    /// noise-free renders by an exact second renderer its pose error is 0.01-0.04 um
+    /// where the contour method's is 1-3 um (`docs/planar.md`).
     CentreMl,
-    /// Neumayr eqs. 17-21: the LEDs' sub-pixel contours fitted to the known circles
-    /// (free of the perspective bias of blob centres). The default.
+    /// Neumayr eqs. 17-21: the LEDs' sub-pixel contours fitted to the known circles, as
+    /// in the paper. Its edge model (a half-level contour at one offset from the circle)
+    /// does not describe a small blurred disc exactly: 1-3 um of deterministic error at
+    /// the paper's scale.
     Contours,
     /// The plate's pose in front of the given camera (PnP on the blob centres, 6
     /// parameters instead of the homography's 8). Used whenever fewer than 5 LEDs are
@@ -30,7 +35,7 @@ pub enum CalibrationMethod {
     CameraPose,
 }
 
-/// Calibration options. Build by value; defaults: `Contours`, no camera model, the
+/// Calibration options. Build by value; defaults: `CentreMl`, no camera model, the
 /// default [`IdentifyConfig`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
@@ -48,7 +53,7 @@ pub struct CalibrationConfig {
 impl Default for CalibrationConfig {
     fn default() -> Self {
         Self {
-            method: CalibrationMethod::Contours,
+            method: CalibrationMethod::CentreMl,
             camera: None,
             identify: IdentifyConfig::default(),
         }
@@ -224,6 +229,24 @@ pub fn calibrate(
                 })?;
                 est = refine_ml(&est.homography, &corrected, &ff, &ml)?;
                 img_model = corrected;
+            }
+            // The covariance's noise: the centres' own, or the residuals' when larger (a
+            // model error the centres' noise does not hold). The residuals alone are no
+            // estimate with 5-6 LEDs: 2-4 degrees of freedom, and a plate whose residual
+            // happened to be a sixth of its noise got a pose 7 of its sigmas off.
+            if img.len() > 4 {
+                let ss: f64 = img_model
+                    .iter()
+                    .zip(&ff)
+                    .filter_map(|(p, x)| est.homography.to_image(x).map(|q| (q - p).norm_squared()))
+                    .sum();
+                let residual_sigma = (ss / (2 * img.len() - 8) as f64).sqrt();
+                // The centres' noise alone (no systematic allowance: that is the
+                // identification's).
+                let mut noise: Vec<f64> = id.matches.iter().map(|m| obs[m.spot].sigma).collect();
+                noise.sort_by(f64::total_cmp);
+                let sigma = noise[noise.len() / 2].max(residual_sigma);
+                est = refine_ml(&est.homography, &img_model, &ff, &ml.pixel_sigma(sigma))?;
             }
             let cov = est.covariance.as_ref().map(|c| c.plane_from_image());
             (est.homography, cov, None)

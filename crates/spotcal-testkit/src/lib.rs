@@ -9,6 +9,7 @@
 // Fixtures for tests: a panic on a broken fixture is the failure report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+pub mod exact_render;
 pub mod pdtpm;
 pub mod planar;
 pub mod realdata;

@@ -43,9 +43,10 @@ pub(crate) enum HandednessArg {
 
 #[derive(Clone, Copy, ValueEnum)]
 pub(crate) enum MethodArg {
-    /// The LEDs' contours fitted to the known circles (eqs. 17-21).
+    /// The LEDs' contours fitted to the known circles (eqs. 17-21, the paper's method;
+    /// 1-3 um of model error on small blurred LEDs).
     Contours,
-    /// Maximum likelihood on the blob centres.
+    /// Maximum likelihood on the blob centres, perspective bias modelled (the default).
     CentreMl,
     /// The Harker-O'Leary closed form only.
     ClosedForm,
@@ -76,7 +77,7 @@ pub(crate) struct CalibrateArgs {
     #[arg(long, value_enum, default_value = "bright")]
     polarity: PolarityArg,
     /// Estimator after the closed form.
-    #[arg(long, value_enum, default_value = "contours")]
+    #[arg(long, value_enum, default_value = "centre-ml")]
     method: MethodArg,
     /// Known intrinsics and distortion (spotcal JSON): centres and contours are
     /// undistorted before the homography, and a 4-LED plate can be identified (its pose

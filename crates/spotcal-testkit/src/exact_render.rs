@@ -1,0 +1,187 @@
+//! A second renderer of discs on a plane, written for the tests so that no estimator is
+//! judged only on the images of the renderer it was developed with (`spotcal-render`).
+//!
+//! It shares no code and no method with `spotcal-render`. A disc of radius `r` on the
+//! plane maps to an exact ellipse in the image (the conic `H^-T Q H^-1`). The image is
+//! `background + amplitude * (box * Gaussian * ellipse)`: at a point `p`, the Gaussian
+//! blur of the ellipse's indicator is the probability that `p + sigma Z` lies inside it,
+//! a one-dimensional integral over the ellipse's chords. With `x = a sin t` along the
+//! major axis the chord's half length is `b cos t`, so
+//!
+//! ```text
+//! P(p) = int_{-pi/2}^{pi/2} phi((a sin t - u) / s) / s
+//!          [Phi((b cos t - v) / s) - Phi((-b cos t - v) / s)] a cos t dt
+//! ```
+//!
+//! (`(u, v)` = `p` in the ellipse's axes), which is smooth in `t`: Gauss-Legendre with 64
+//! nodes. The blurred image is smooth, so the pixel's box is integrated by 6 x 6
+//! Gauss-Legendre nodes. `spotcal-render` instead computes exact disc coverage of each
+//! pixel and blurs the pixel grid; its quadrature errors are ~1e-7 of the amplitude (the tests).
+
+use nalgebra::{Matrix2, Matrix3, Point2, SymmetricEigen, Vector2};
+
+/// One disc on the plane.
+#[derive(Debug, Clone, Copy)]
+pub struct PlaneDisc {
+    /// Centre on the plane, mm.
+    pub centre: Point2<f64>,
+    /// Radius, mm.
+    pub radius: f64,
+    /// Amplitude above the background, DN.
+    pub amplitude: f64,
+}
+
+/// The image ellipse of a disc: centre, semi-axes `a >= b` and the unit major axis.
+fn image_ellipse(
+    image_from_plane: &Matrix3<f64>,
+    d: &PlaneDisc,
+) -> (Vector2<f64>, f64, f64, Vector2<f64>) {
+    let (c, r) = (d.centre, d.radius);
+    let q = Matrix3::new(
+        1.0,
+        0.0,
+        -c.x,
+        0.0,
+        1.0,
+        -c.y,
+        -c.x,
+        -c.y,
+        c.x * c.x + c.y * c.y - r * r,
+    );
+    let hi = image_from_plane.try_inverse().unwrap();
+    let m = hi.transpose() * q * hi;
+    let a2 = Matrix2::new(m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]);
+    let l = Vector2::new(m[(0, 2)], m[(1, 2)]);
+    let centre = -(a2.try_inverse().unwrap() * l);
+    // x^T A x + 2 l^T x + f = 0  ->  (x - c)^T A (x - c) = c^T A c - f.
+    let k = (centre.transpose() * a2 * centre)[0] - m[(2, 2)];
+    let eig = SymmetricEigen::new(a2 / k);
+    let (i_min, i_max) = if eig.eigenvalues[0] < eig.eigenvalues[1] {
+        (0, 1)
+    } else {
+        (1, 0)
+    };
+    let a = 1.0 / eig.eigenvalues[i_min].sqrt();
+    let b = 1.0 / eig.eigenvalues[i_max].sqrt();
+    let axis = eig.eigenvectors.column(i_min).into_owned();
+    (centre, a, b, axis)
+}
+
+/// Gauss-Legendre nodes and weights on [-1, 1] (Newton on the Legendre recurrence).
+fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+    (0..n)
+        .map(|i| {
+            let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+            for _ in 0..100 {
+                let (mut p0, mut p1) = (1.0, x);
+                for k in 2..=n {
+                    let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
+                    p0 = p1;
+                    p1 = p2;
+                }
+                let dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+                let dx = p1 / dp;
+                x -= dx;
+                if dx.abs() < 1e-15 {
+                    break;
+                }
+            }
+            let (mut p0, mut p1) = (1.0, x);
+            for k in 2..=n {
+                let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
+                p0 = p1;
+                p1 = p2;
+            }
+            let dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+            (x, 2.0 / ((1.0 - x * x) * dp * dp))
+        })
+        .collect()
+}
+
+fn big_phi(z: f64) -> f64 {
+    0.5 * libm::erfc(-z * std::f64::consts::FRAC_1_SQRT_2)
+}
+
+/// The blurred indicator of the ellipse (semi-axes `a`, `b`) at `(u, v)` in its axes.
+fn blurred(u: f64, v: f64, a: f64, b: f64, s: f64, nodes: &[(f64, f64)]) -> f64 {
+    let half = std::f64::consts::FRAC_PI_2;
+    let norm = 1.0 / (s * (2.0 * std::f64::consts::PI).sqrt());
+    nodes
+        .iter()
+        .map(|&(x, w)| {
+            let t = half * x;
+            let (st, ct) = t.sin_cos();
+            let g = ((a * st - u) / s).powi(2);
+            let chord = big_phi((b * ct - v) / s) - big_phi((-b * ct - v) / s);
+            w * half * norm * (-0.5 * g).exp() * chord * a * ct
+        })
+        .sum()
+}
+
+/// Render `discs` on the plane through `image_from_plane` into a `width x height` image
+/// (row-major, DN as f64), with a Gaussian PSF of `psf_sigma` px (> 0) and a constant
+/// `background`. No noise, no quantisation.
+pub fn render(
+    width: usize,
+    height: usize,
+    image_from_plane: &Matrix3<f64>,
+    discs: &[PlaneDisc],
+    background: f64,
+    psf_sigma: f64,
+) -> Vec<f64> {
+    let t_nodes = gauss_legendre(64);
+    let px_nodes = gauss_legendre(6);
+    let mut img = vec![background; width * height];
+    for d in discs {
+        let (c, a, b, axis) = image_ellipse(image_from_plane, d);
+        let reach = a + 6.0 * psf_sigma + 1.0;
+        let x0 = (c.x - reach).floor().max(0.0) as usize;
+        let y0 = (c.y - reach).floor().max(0.0) as usize;
+        let x1 = ((c.x + reach).ceil() as usize).min(width - 1);
+        let y1 = ((c.y + reach).ceil() as usize).min(height - 1);
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let mut acc = 0.0;
+                for &(gx, wx) in &px_nodes {
+                    for &(gy, wy) in &px_nodes {
+                        let p = Vector2::new(x as f64 + 0.5 * gx, y as f64 + 0.5 * gy) - c;
+                        let (u, v) = (p.dot(&axis), axis.x * p.y - axis.y * p.x);
+                        acc += 0.25 * wx * wy * blurred(u, v, a, b, psf_sigma, &t_nodes);
+                    }
+                }
+                img[y * width + x] += d.amplitude * acc;
+            }
+        }
+    }
+    img
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn legendre_integrates_polynomials() {
+        let n = gauss_legendre(6);
+        let i: f64 = n.iter().map(|&(x, w)| w * x.powi(10)).sum();
+        assert!((i - 2.0 / 11.0).abs() < 1e-13, "{i}");
+    }
+
+    /// A large unblurred-looking disc: the flux is its area; far inside it is 1.
+    #[test]
+    fn flux_is_the_ellipse_area_and_the_plateau_is_one() {
+        let h = Matrix3::new(2.0, 0.3, 40.0, -0.1, 1.8, 35.0, 1e-3, -5e-4, 1.0);
+        let d = PlaneDisc {
+            centre: Point2::new(3.0, 2.0),
+            radius: 6.0,
+            amplitude: 1.0,
+        };
+        let img = render(100, 90, &h, &[d], 0.0, 0.8);
+        let (c, a, b, _) = image_ellipse(&h, &d);
+        let flux: f64 = img.iter().sum();
+        let area = std::f64::consts::PI * a * b;
+        assert!((flux - area).abs() < 1e-6 * area, "{flux} vs {area}");
+        let at = img[c.y.round() as usize * 100 + c.x.round() as usize];
+        assert!((at - 1.0).abs() < 1e-6, "{at}");
+    }
+}
