@@ -12,6 +12,7 @@ mod calibrate;
 pub mod contour_refine;
 mod error;
 pub mod identify;
+mod joint;
 mod layout;
 mod measure;
 mod pose;

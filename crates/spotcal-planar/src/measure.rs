@@ -8,6 +8,7 @@ use spotcal_spots::Spot;
 use crate::PlanarPose;
 use crate::calibrate::{Calibration, CalibrationMethod, unbiased, undistort};
 use crate::identify::{self, IdentifyConfig, Observation};
+use crate::joint;
 use crate::pose::fit_pose;
 use crate::{PlanarError, Result};
 
@@ -174,9 +175,36 @@ pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Resul
             fit = fit_pose(&ee, &ff, &cov)?;
         }
     }
+    // The pose and the map together from this image's centres and the calibration's
+    // prior on the map (`joint`): the sequential estimate's error was 1.7-2.1x the
+    // per-image bound, the joint one's is at it.
+    let joint = match (&cal.covariance, use_contours) {
+        (Some(cov_g), false) => {
+            let seen: Vec<Point2<f64>> = id.matches.iter().map(|m| centres[m.spot]).collect();
+            let centre_cov: Vec<Matrix2<f64>> = id
+                .matches
+                .iter()
+                .map(|m| {
+                    let sd = spots[m.spot].centre_std.unwrap_or([fallback_std_px; 2]);
+                    Matrix2::new(sd[0] * sd[0], 0.0, 0.0, sd[1] * sd[1])
+                })
+                .collect();
+            joint::refine(
+                &g,
+                cov_g,
+                &ee,
+                &seen,
+                &centre_cov,
+                cal.layout.radius(),
+                fit.pose,
+            )
+        }
+        _ => None,
+    };
+    let (pose, covariance) = joint.map_or((fit.pose, fit.covariance), |j| (j.pose, j.covariance));
     Ok(PoseMeasurement {
-        pose: fit.pose,
-        covariance: fit.covariance,
+        pose,
+        covariance,
         leds: id
             .matches
             .iter()

@@ -9,53 +9,13 @@
 // Tests may panic on a broken invariant: that is a failure report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use nalgebra::{Matrix3, Point2, Vector3};
 use spotcal_planar::{
-    Calibration, CalibrationConfig, CalibrationMethod, Led, LedLayout, PlanarPose, calibrate,
-    measure,
+    Calibration, CalibrationConfig, CalibrationMethod, LedLayout, PlanarPose, calibrate, measure,
 };
 use spotcal_spots::{Detector, DetectorConfig, Frame, Spot};
 use spotcal_testkit::exact_render::{PlaneDisc, render};
 
-const W: usize = 1280;
-const H: usize = 1024;
-const RADIUS: f64 = 2.5;
-
-fn layout() -> LedLayout {
-    let p = [
-        (0.0, 0.0),
-        (42.0, 3.0),
-        (-5.0, 38.0),
-        (30.0, 47.0),
-        (55.0, 30.0),
-        (18.0, 20.0),
-        (-30.0, 22.0),
-    ];
-    let leds = p
-        .iter()
-        .enumerate()
-        .map(|(i, &(x, y))| Led {
-            id: format!("L{i}"),
-            position: Point2::new(x, y),
-        })
-        .collect();
-    LedLayout::new(RADIUS, leds).unwrap()
-}
-
-/// `image_from_ff`: f = 1350 px, principal point at the centre, the plate 760 mm away,
-/// tilted 20 degrees about x after a roll of 0.4 rad.
-fn image_from_ff() -> Matrix3<f64> {
-    let k = Matrix3::new(1350.0, 0.0, 639.5, 0.0, 1350.0, 511.5, 0.0, 0.0, 1.0);
-    let (t, q) = (20f64.to_radians(), 0.4f64);
-    let rx = Matrix3::new(1.0, 0.0, 0.0, 0.0, t.cos(), -t.sin(), 0.0, t.sin(), t.cos());
-    let rz = Matrix3::new(q.cos(), -q.sin(), 0.0, q.sin(), q.cos(), 0.0, 0.0, 0.0, 1.0);
-    let r = rx * rz;
-    k * Matrix3::from_columns(&[
-        r.column(0).into(),
-        r.column(1).into(),
-        Vector3::new(0.0, 0.0, 760.0),
-    ])
-}
+use spotcal_testkit::planar::small_leds::{H, RADIUS, W, image_from_ff, layout};
 
 fn shoot(layout: &LedLayout, pose: &PlanarPose) -> Vec<Spot> {
     let discs: Vec<PlaneDisc> = layout
@@ -67,7 +27,7 @@ fn shoot(layout: &LedLayout, pose: &PlanarPose) -> Vec<Spot> {
             amplitude: 200.0,
         })
         .collect();
-    let px: Vec<u16> = render(W, H, &image_from_ff(), &discs, 10.0, 0.9)
+    let px: Vec<u16> = render(W, H, &image_from_ff(20.0, 0.4), &discs, 10.0, 0.9)
         .iter()
         .map(|v| (v * 257.0).round() as u16)
         .collect();

@@ -156,6 +156,50 @@ pub fn render(
     img
 }
 
+/// The derivatives of [`render`]'s pixels with respect to a shift `(du, dv)` of every
+/// disc's image (px): `-d/dx` of the blurred image integrated over the pixel, i.e. the
+/// difference of the blurred indicator along the pixel's right and left (bottom and top)
+/// edges, integrated along the edge by Gauss-Legendre. What the Fisher information of a
+/// spot's image position is made of.
+pub fn render_shift_gradients(
+    width: usize,
+    height: usize,
+    image_from_plane: &Matrix3<f64>,
+    discs: &[PlaneDisc],
+    psf_sigma: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let t_nodes = gauss_legendre(64);
+    let px_nodes = gauss_legendre(6);
+    let (mut gu, mut gv) = (vec![0.0; width * height], vec![0.0; width * height]);
+    for d in discs {
+        let (c, a, b, axis) = image_ellipse(image_from_plane, d);
+        let at = |x: f64, y: f64| {
+            let p = Vector2::new(x, y) - c;
+            let (u, v) = (p.dot(&axis), axis.x * p.y - axis.y * p.x);
+            blurred(u, v, a, b, psf_sigma, &t_nodes)
+        };
+        let reach = a + 6.0 * psf_sigma + 1.0;
+        let x0 = (c.x - reach).floor().max(0.0) as usize;
+        let y0 = (c.y - reach).floor().max(0.0) as usize;
+        let x1 = ((c.x + reach).ceil() as usize).min(width - 1);
+        let y1 = ((c.y + reach).ceil() as usize).min(height - 1);
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let (xf, yf) = (x as f64, y as f64);
+                let (mut du, mut dv) = (0.0, 0.0);
+                for &(g, w) in &px_nodes {
+                    let w = 0.5 * w;
+                    du -= w * (at(xf + 0.5, yf + 0.5 * g) - at(xf - 0.5, yf + 0.5 * g));
+                    dv -= w * (at(xf + 0.5 * g, yf + 0.5) - at(xf + 0.5 * g, yf - 0.5));
+                }
+                gu[y * width + x] += d.amplitude * du;
+                gv[y * width + x] += d.amplitude * dv;
+            }
+        }
+    }
+    (gu, gv)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -165,6 +209,34 @@ mod tests {
         let n = gauss_legendre(6);
         let i: f64 = n.iter().map(|&(x, w)| w * x.powi(10)).sum();
         assert!((i - 2.0 / 11.0).abs() < 1e-13, "{i}");
+    }
+
+    /// The shift gradients are the finite differences of shifted renders.
+    #[test]
+    fn shift_gradients_match_finite_differences() {
+        let h = Matrix3::new(3.0, 0.2, 30.0, -0.1, 2.9, 28.0, 1e-3, 5e-4, 1.0);
+        let d = PlaneDisc {
+            centre: Point2::new(2.0, 1.0),
+            radius: 2.0,
+            amplitude: 100.0,
+        };
+        let (gu, gv) = render_shift_gradients(64, 64, &h, &[d], 0.9);
+        let e = 1e-4;
+        let shifted = |du: f64, dv: f64| {
+            let t = Matrix3::new(1.0, 0.0, du, 0.0, 1.0, dv, 0.0, 0.0, 1.0);
+            render(64, 64, &(t * h), &[d], 0.0, 0.9)
+        };
+        let (pu, mu) = (shifted(e, 0.0), shifted(-e, 0.0));
+        let (pv, mv) = (shifted(0.0, e), shifted(0.0, -e));
+        let worst = (0..64 * 64)
+            .map(|i| {
+                let fu = (pu[i] - mu[i]) / (2.0 * e);
+                let fv = (pv[i] - mv[i]) / (2.0 * e);
+                (fu - gu[i]).abs().max((fv - gv[i]).abs())
+            })
+            .fold(0.0, f64::max);
+        let scale = gu.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(worst < 1e-4 * scale, "{worst} of {scale}");
     }
 
     /// A large unblurred-looking disc: the flux is its area; far inside it is 1.

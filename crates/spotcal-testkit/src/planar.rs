@@ -66,3 +66,65 @@ pub fn ukatc_layout() -> LedLayout {
         .collect();
     LedLayout::new(0.1, leds).unwrap()
 }
+
+/// Issue 14's scene for renders by [`crate::exact_render`]: 7 LEDs of 2.5 mm radius in
+/// another asymmetric layout than [`layout`], seen by a 1280 x 1024 camera with
+/// f = 1350 px from 760 mm (4.4 px LED radius).
+pub mod small_leds {
+    use nalgebra::{Matrix3, Point2, Vector3};
+    use spotcal_planar::{Led, LedLayout};
+
+    /// Image width, px.
+    pub const W: usize = 1280;
+    /// Image height, px.
+    pub const H: usize = 1024;
+    /// LED radius, mm.
+    pub const RADIUS: f64 = 2.5;
+
+    /// The layout (ids `L0`..`L6`).
+    pub fn layout() -> LedLayout {
+        let p = [
+            (0.0, 0.0),
+            (42.0, 3.0),
+            (-5.0, 38.0),
+            (30.0, 47.0),
+            (55.0, 30.0),
+            (18.0, 20.0),
+            (-30.0, 22.0),
+        ];
+        let leds = p
+            .iter()
+            .enumerate()
+            .map(|(i, &(x, y))| Led {
+                id: format!("L{i}"),
+                position: Point2::new(x, y),
+            })
+            .collect();
+        LedLayout::new(RADIUS, leds).unwrap()
+    }
+
+    /// `image_from_ff`: principal point at the centre, the plate 760 mm away, rolled by
+    /// `roll` rad and tilted `tilt_deg` degrees about x.
+    pub fn image_from_ff(tilt_deg: f64, roll: f64) -> Matrix3<f64> {
+        let k = Matrix3::new(1350.0, 0.0, 639.5, 0.0, 1350.0, 511.5, 0.0, 0.0, 1.0);
+        let t = tilt_deg.to_radians();
+        let rx = Matrix3::new(1.0, 0.0, 0.0, 0.0, t.cos(), -t.sin(), 0.0, t.sin(), t.cos());
+        let rz = Matrix3::new(
+            roll.cos(),
+            -roll.sin(),
+            0.0,
+            roll.sin(),
+            roll.cos(),
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        );
+        let r = rx * rz;
+        k * Matrix3::from_columns(&[
+            r.column(0).into(),
+            r.column(1).into(),
+            Vector3::new(0.0, 0.0, 760.0),
+        ])
+    }
+}

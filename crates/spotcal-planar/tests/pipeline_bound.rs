@@ -1,0 +1,215 @@
+//! The default method against the Cramér-Rao bound of the whole pipeline, on images of
+//! the exact second renderer (`spotcal_testkit::exact_render`) with read noise.
+//!
+//! The bound: each LED's image position has the Fisher information of its pixels,
+//! `sum g g^T / sigma^2` with `g` the pixels' derivatives with respect to a shift of the
+//! disc's image (`render_shift_gradients`; amplitude, background and shape are taken as
+//! known, so the bound is a little optimistic). The design: the calibration image's LED
+//! centres are the disc-image centres `c(H, X_i)` at the known pose, a measurement image's
+//! are `c(H, pose(e_i))`, with the 8 homography entries and the 3 pose parameters
+//! unknown (issue 14's per-image bound, K = 1 calibration image). Its inverse Fisher
+//! information gives the bound on (a, b, phi) for each measurement pose.
+//!
+//! The Monte Carlo: 1.5 DN Gaussian noise added to the noise-free renders and the result
+//! quantised to 8 bits (the bound counts the quantisation's 1/12 DN^2), `calibrate` and
+//! `measure` with the defaults.
+
+// Tests may panic on a broken invariant: that is a failure report.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use nalgebra::{DMatrix, Matrix2, Matrix3, Point2};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use spotcal_planar::{CalibrationConfig, PlanarPose, calibrate, measure};
+use spotcal_spots::{Detector, DetectorConfig, Frame};
+use spotcal_testkit::exact_render::{PlaneDisc, render, render_shift_gradients};
+use spotcal_testkit::planar::small_leds::{H, RADIUS, W, image_from_ff, layout};
+
+const NOISE: f64 = 1.5;
+const PSF: f64 = 0.9;
+
+/// The image centre of the disc of radius `RADIUS` at `x` under `h` (the conic's centre).
+fn disc_image_centre(h: &Matrix3<f64>, x: &Point2<f64>) -> Point2<f64> {
+    let q = Matrix3::new(
+        1.0,
+        0.0,
+        -x.x,
+        0.0,
+        1.0,
+        -x.y,
+        -x.x,
+        -x.y,
+        x.x * x.x + x.y * x.y - RADIUS * RADIUS,
+    );
+    let hi = h.try_inverse().unwrap();
+    let c = hi.transpose() * q * hi;
+    let a = Matrix2::new(c[(0, 0)], c[(0, 1)], c[(1, 0)], c[(1, 1)]);
+    Point2::from(-(a.try_inverse().unwrap() * nalgebra::Vector2::new(c[(0, 2)], c[(1, 2)])))
+}
+
+fn discs(pose: &PlanarPose) -> Vec<PlaneDisc> {
+    layout()
+        .positions()
+        .iter()
+        .map(|p| PlaneDisc {
+            centre: pose.apply(p),
+            radius: RADIUS,
+            amplitude: 200.0,
+        })
+        .collect()
+}
+
+/// Each LED's centre information matrix (1/px^2) in an image of `discs`.
+fn centre_information(h: &Matrix3<f64>, discs: &[PlaneDisc], sigma: f64) -> Vec<Matrix2<f64>> {
+    discs
+        .iter()
+        .map(|d| {
+            let (gu, gv) = render_shift_gradients(W, H, h, std::slice::from_ref(d), PSF);
+            let mut f = Matrix2::zeros();
+            for (u, v) in gu.iter().zip(&gv) {
+                f += Matrix2::new(u * u, u * v, u * v, v * v);
+            }
+            f / (sigma * sigma)
+        })
+        .collect()
+}
+
+/// The bound on (a, b, phi) at `pose`, from the calibration image at `cal` and one image
+/// at `pose`, the homography unknown.
+fn pose_bound(
+    h: &Matrix3<f64>,
+    cal: &PlanarPose,
+    pose: &PlanarPose,
+    info_cal: &[Matrix2<f64>],
+    info_pose: &[Matrix2<f64>],
+) -> [f64; 3] {
+    let ee = layout().positions();
+    // theta: the 8 entries of h (h[2][2] fixed), then a, b, phi.
+    let predict = |t: &[f64]| -> Vec<Point2<f64>> {
+        let m = Matrix3::new(t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], h[(2, 2)]);
+        let p = PlanarPose::new(t[8], t[9], t[10]).unwrap();
+        let mut out: Vec<Point2<f64>> = ee
+            .iter()
+            .map(|e| disc_image_centre(&m, &cal.apply(e)))
+            .collect();
+        out.extend(ee.iter().map(|e| disc_image_centre(&m, &p.apply(e))));
+        out
+    };
+    let mut t0: Vec<f64> = (0..8).map(|k| h[(k / 3, k % 3)]).collect();
+    t0.extend([pose.a, pose.b, pose.phi]);
+    let n = 2 * ee.len();
+    let mut j = DMatrix::zeros(2 * n, 11);
+    for k in 0..11 {
+        let step = 1e-6 * t0[k].abs().max(1e-3);
+        let (mut tp, mut tm) = (t0.clone(), t0.clone());
+        tp[k] += step;
+        tm[k] -= step;
+        let (p, m) = (predict(&tp), predict(&tm));
+        for i in 0..n {
+            j[(2 * i, k)] = (p[i].x - m[i].x) / (2.0 * step);
+            j[(2 * i + 1, k)] = (p[i].y - m[i].y) / (2.0 * step);
+        }
+    }
+    let mut w = DMatrix::zeros(2 * n, 2 * n);
+    for (i, f) in info_cal.iter().chain(info_pose).enumerate() {
+        for r in 0..2 {
+            for c in 0..2 {
+                w[(2 * i + r, 2 * i + c)] = f[(r, c)];
+            }
+        }
+    }
+    let fisher = j.transpose() * w * j;
+    let cov = fisher.try_inverse().unwrap();
+    [cov[(8, 8)].sqrt(), cov[(9, 9)].sqrt(), cov[(10, 10)].sqrt()]
+}
+
+fn noisy(base: &[f64], rng: &mut rand_chacha::ChaCha8Rng) -> Frame {
+    let normal = Normal::new(0.0, NOISE).unwrap();
+    let px: Vec<u8> = base
+        .iter()
+        .map(|v| (v + normal.sample(rng)).round().clamp(0.0, 255.0) as u8)
+        .collect();
+    Frame::gray8(W, H, px).unwrap()
+}
+
+#[test]
+fn default_method_at_the_pipeline_bound() {
+    let h = image_from_ff(20.0, 0.4);
+    let cal_pose = PlanarPose::new(0.0, 0.0, 0.0).unwrap();
+    let poses: Vec<PlanarPose> = [(-50.0, 40.0, 2.0), (35.0, -45.0, -1.2), (60.0, 30.0, 0.5)]
+        .iter()
+        .map(|&(a, b, phi)| PlanarPose::new(a, b, phi).unwrap())
+        .collect();
+    let sigma = (NOISE * NOISE + 1.0 / 12.0).sqrt();
+    let cal_base = render(W, H, &h, &discs(&cal_pose), 10.0, PSF);
+    let info_cal = centre_information(&h, &discs(&cal_pose), sigma);
+    let bases: Vec<Vec<f64>> = poses
+        .iter()
+        .map(|p| render(W, H, &h, &discs(p), 10.0, PSF))
+        .collect();
+    let bounds: Vec<[f64; 3]> = poses
+        .iter()
+        .map(|p| {
+            pose_bound(
+                &h,
+                &cal_pose,
+                p,
+                &info_cal,
+                &centre_information(&h, &discs(p), sigma),
+            )
+        })
+        .collect();
+    let per_spot = (info_cal[0].try_inverse().unwrap()[(0, 0)]).sqrt();
+    let detector = Detector::new(DetectorConfig::default()).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(14);
+    let trials = 40;
+    // Sums over poses and trials of error^2 / bound^2, and of reported^2 / bound^2.
+    let (mut err, mut rep) = ([0.0; 3], [0.0; 3]);
+    for _ in 0..trials {
+        let spots = detector.detect(&noisy(&cal_base, &mut rng)).unwrap();
+        let cal = calibrate(&spots, &layout(), cal_pose, &CalibrationConfig::default()).unwrap();
+        for ((pose, base), bound) in poses.iter().zip(&bases).zip(&bounds) {
+            let m = measure(
+                &detector.detect(&noisy(base, &mut rng)).unwrap(),
+                &cal,
+                0.01,
+            )
+            .unwrap();
+            let d = [
+                m.pose.a - pose.a,
+                m.pose.b - pose.b,
+                spotcal_planar::wrap(m.pose.phi - pose.phi),
+            ];
+            let sd = m.std();
+            for k in 0..3 {
+                err[k] += (d[k] / bound[k]).powi(2);
+                rep[k] += (sd[k] / bound[k]).powi(2);
+            }
+        }
+    }
+    let n = (trials * poses.len()) as f64;
+    let ratio = err.map(|e| (e / n).sqrt());
+    let reported = rep.map(|r| (r / n).sqrt());
+    eprintln!(
+        "pipeline bound (K = 1, exact renders, {NOISE} DN): spot centre bound {per_spot:.4} px; \
+         pose bounds a/b/phi {:?}; error / bound {ratio:.3?}; reported / bound {reported:.3?}",
+        bounds
+            .iter()
+            .map(|b| [b[0] * 1e3, b[1] * 1e3, b[2] * 1e6])
+            .collect::<Vec<_>>()
+    );
+    for k in 0..3 {
+        // Issue 14: the default's pose RMS at most 1.3x the per-image bound, and its
+        // reported sigma within 25 % of the spread.
+        assert!(
+            ratio[k] <= 1.3,
+            "parameter {k}: error {:.3} x the bound",
+            ratio[k]
+        );
+        let honest = reported[k] / ratio[k];
+        assert!(
+            (0.75..=1.25).contains(&honest),
+            "parameter {k}: reported / spread {honest:.3}"
+        );
+    }
+}
