@@ -25,12 +25,10 @@ pub(crate) struct JointPose {
     pub covariance: Matrix3<f64>,
 }
 
-/// The centre of the image of the disc at `x` under `ff_from_image` entries `t[0..8]`.
-fn predict(t: &[f64], x: &Point2<f64>, radius: f64) -> Option<Point2<f64>> {
+/// `image_from_ff` and its inverse from the `ff_from_image` entries `t[0..8]`.
+fn maps(t: &[f64]) -> Option<(Matrix3<f64>, Matrix3<f64>)> {
     let g = Matrix3::new(t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], 1.0);
-    let h = g.try_inverse()?;
-    let hi = h.try_inverse();
-    disc_image_centre(&h, hi.as_ref(), x, radius)
+    Some((g.try_inverse()?, g))
 }
 
 /// Refine `start` and the map `g_cal` (entries, `[2][2] = 1`) with prior covariance
@@ -58,9 +56,11 @@ pub(crate) fn refine(
     t.extend([start.a, start.b, start.phi]);
     let residuals = |t: &[f64]| -> Option<Vec<f64>> {
         let pose = PlanarPose::new(t[8], t[9], t[10]).ok()?;
+        let (h, g) = maps(t)?;
         let mut r = Vec::with_capacity(2 * ee.len());
         for (e, c) in ee.iter().zip(centres) {
-            let p = predict(t, &pose.apply(e), radius)?;
+            // The centre of the image of the disc at the LED.
+            let p = disc_image_centre(&h, Some(&g), &pose.apply(e), radius)?;
             r.extend([c.x - p.x, c.y - p.y]);
         }
         Some(r)
