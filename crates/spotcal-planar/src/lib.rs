@@ -15,6 +15,7 @@ pub mod identify;
 mod joint;
 mod layout;
 mod measure;
+mod measure_joint;
 mod pose;
 pub mod stats;
 
@@ -22,6 +23,7 @@ pub use calibrate::{Calibration, CalibrationConfig, CalibrationMethod, calibrate
 pub use error::{PlanarError, Result};
 pub use layout::{Led, LedLayout, Symmetry};
 pub use measure::{PoseMeasurement, measure};
+pub use measure_joint::{JointMeasurement, measure_joint};
 pub use pose::{PoseFit, fit_pose};
 pub use spotcal_geometry::planar_pose::{PlanarPose, wrap};
 

@@ -45,6 +45,23 @@ impl PoseMeasurement {
 ///
 /// The [crate-level quick start](crate) renders a plate at a known pose, calibrates and measures a new pose.
 pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Result<PoseMeasurement> {
+    measure_detail(spots, cal, fallback_std_px).map(|(m, _)| m)
+}
+
+/// An image's identified LEDs as the joint refinement takes them.
+pub(crate) struct Matched {
+    pub ee: Vec<Point2<f64>>,
+    pub centres: Vec<Point2<f64>>,
+    pub centre_cov: Vec<Matrix2<f64>>,
+}
+
+/// [`measure`], with the identified LEDs when the pose came from their centres (not from
+/// contour circles).
+pub(crate) fn measure_detail(
+    spots: &[Spot],
+    cal: &Calibration,
+    fallback_std_px: f64,
+) -> Result<(PoseMeasurement, Option<Matched>)> {
     let h = &cal.ff_from_image;
     let centres: Vec<Point2<f64>> = spots
         .iter()
@@ -178,31 +195,34 @@ pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Resul
     // The pose and the map together from this image's centres and the calibration's
     // prior on the map (`joint`): the sequential estimate's error was 1.7-2.1x the
     // per-image bound, the joint one's is at it.
-    let joint = match (&cal.covariance, use_contours) {
-        (Some(cov_g), false) => {
-            let seen: Vec<Point2<f64>> = id.matches.iter().map(|m| centres[m.spot]).collect();
-            let centre_cov: Vec<Matrix2<f64>> = id
-                .matches
-                .iter()
-                .map(|m| {
-                    let sd = spots[m.spot].centre_std.unwrap_or([fallback_std_px; 2]);
-                    Matrix2::new(sd[0] * sd[0], 0.0, 0.0, sd[1] * sd[1])
-                })
-                .collect();
-            joint::refine(
-                &g,
-                cov_g,
-                &ee,
-                &seen,
-                &centre_cov,
-                cal.layout.radius(),
-                fit.pose,
-            )
-        }
+    let matched = (!use_contours).then(|| Matched {
+        ee: ee.clone(),
+        centres: id.matches.iter().map(|m| centres[m.spot]).collect(),
+        centre_cov: id
+            .matches
+            .iter()
+            .map(|m| {
+                let sd = spots[m.spot].centre_std.unwrap_or([fallback_std_px; 2]);
+                Matrix2::new(sd[0] * sd[0], 0.0, 0.0, sd[1] * sd[1])
+            })
+            .collect(),
+    });
+    let joint = match (&cal.covariance, &matched) {
+        (Some(cov_g), Some(m)) => joint::refine(
+            &g,
+            cov_g,
+            joint::View {
+                ee: &m.ee,
+                centres: &m.centres,
+                centre_cov: &m.centre_cov,
+                start: fit.pose,
+            },
+            cal.layout.radius(),
+        ),
         _ => None,
     };
     let (pose, covariance) = joint.map_or((fit.pose, fit.covariance), |j| (j.pose, j.covariance));
-    Ok(PoseMeasurement {
+    let measured = PoseMeasurement {
         pose,
         covariance,
         leds: id
@@ -211,7 +231,8 @@ pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Resul
             .map(|m| cal.layout.leds()[m.led].id.clone())
             .collect(),
         rms_mm: fit.rms_mm,
-    })
+    };
+    Ok((measured, matched))
 }
 
 /// A pixel mapped to FF with the map's derivatives.

@@ -100,7 +100,7 @@ fn centre_ml_models_the_perspective_bias() {
         cal.rms_px,
         worst * 1e3
     );
-    // Measured 0.48 um (57 um without the bias model); the model's own residual is
+    // Measured 0.60 um (57 um without the bias model); the model's own residual is
     // 0.001 px.
     assert!(worst < 1.5e-3, "worst pose error {worst} mm");
     assert!(cal.rms_px < 0.005, "calibration rms {} px", cal.rms_px);

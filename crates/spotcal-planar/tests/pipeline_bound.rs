@@ -20,6 +20,7 @@
 use nalgebra::{DMatrix, Matrix2, Matrix3, Point2};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
+use spotcal_planar::measure_joint;
 use spotcal_planar::{CalibrationConfig, PlanarPose, calibrate, measure};
 use spotcal_spots::{Detector, DetectorConfig, Frame};
 use spotcal_testkit::exact_render::{PlaneDisc, render, render_shift_gradients};
@@ -74,32 +75,38 @@ fn centre_information(h: &Matrix3<f64>, discs: &[PlaneDisc], sigma: f64) -> Vec<
         .collect()
 }
 
-/// The bound on (a, b, phi) at `pose`, from the calibration image at `cal` and one image
-/// at `pose`, the homography unknown.
-fn pose_bound(
+/// The bounds on (a, b, phi) at each of `poses`, from the calibration image at `cal` and
+/// one image at each pose, the homography unknown (`poses.len()` = 1: the per-image
+/// bound; more: the joint estimate's).
+fn pose_bounds(
     h: &Matrix3<f64>,
     cal: &PlanarPose,
-    pose: &PlanarPose,
+    poses: &[PlanarPose],
     info_cal: &[Matrix2<f64>],
-    info_pose: &[Matrix2<f64>],
-) -> [f64; 3] {
+    info_poses: &[Vec<Matrix2<f64>>],
+) -> Vec<[f64; 3]> {
     let ee = layout().positions();
-    // theta: the 8 entries of h (h[2][2] fixed), then a, b, phi.
+    let np = 8 + 3 * poses.len();
+    // theta: the 8 entries of h (h[2][2] fixed), then a, b, phi of each pose.
     let predict = |t: &[f64]| -> Vec<Point2<f64>> {
         let m = Matrix3::new(t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], h[(2, 2)]);
-        let p = PlanarPose::new(t[8], t[9], t[10]).unwrap();
         let mut out: Vec<Point2<f64>> = ee
             .iter()
             .map(|e| disc_image_centre(&m, &cal.apply(e)))
             .collect();
-        out.extend(ee.iter().map(|e| disc_image_centre(&m, &p.apply(e))));
+        for k in 0..poses.len() {
+            let p = PlanarPose::new(t[8 + 3 * k], t[9 + 3 * k], t[10 + 3 * k]).unwrap();
+            out.extend(ee.iter().map(|e| disc_image_centre(&m, &p.apply(e))));
+        }
         out
     };
     let mut t0: Vec<f64> = (0..8).map(|k| h[(k / 3, k % 3)]).collect();
-    t0.extend([pose.a, pose.b, pose.phi]);
-    let n = 2 * ee.len();
-    let mut j = DMatrix::zeros(2 * n, 11);
-    for k in 0..11 {
+    for p in poses {
+        t0.extend([p.a, p.b, p.phi]);
+    }
+    let n = ee.len() * (1 + poses.len());
+    let mut j = DMatrix::zeros(2 * n, np);
+    for k in 0..np {
         let step = 1e-6 * t0[k].abs().max(1e-3);
         let (mut tp, mut tm) = (t0.clone(), t0.clone());
         tp[k] += step;
@@ -110,17 +117,26 @@ fn pose_bound(
             j[(2 * i + 1, k)] = (p[i].y - m[i].y) / (2.0 * step);
         }
     }
-    let mut w = DMatrix::zeros(2 * n, 2 * n);
-    for (i, f) in info_cal.iter().chain(info_pose).enumerate() {
-        for r in 0..2 {
-            for c in 0..2 {
-                w[(2 * i + r, 2 * i + c)] = f[(r, c)];
-            }
-        }
+    let mut fisher = DMatrix::zeros(np, np);
+    for (i, f) in info_cal
+        .iter()
+        .chain(info_poses.iter().flatten())
+        .enumerate()
+    {
+        let rows = j.rows(2 * i, 2);
+        fisher += rows.transpose() * f * rows;
     }
-    let fisher = j.transpose() * w * j;
     let cov = fisher.try_inverse().unwrap();
-    [cov[(8, 8)].sqrt(), cov[(9, 9)].sqrt(), cov[(10, 10)].sqrt()]
+    (0..poses.len())
+        .map(|k| {
+            let o = 8 + 3 * k;
+            [
+                cov[(o, o)].sqrt(),
+                cov[(o + 1, o + 1)].sqrt(),
+                cov[(o + 2, o + 2)].sqrt(),
+            ]
+        })
+        .collect()
 }
 
 fn noisy(base: &[f64], rng: &mut rand_chacha::ChaCha8Rng) -> Frame {
@@ -150,13 +166,8 @@ fn default_method_at_the_pipeline_bound() {
     let bounds: Vec<[f64; 3]> = poses
         .iter()
         .map(|p| {
-            pose_bound(
-                &h,
-                &cal_pose,
-                p,
-                &info_cal,
-                &centre_information(&h, &discs(p), sigma),
-            )
+            let info = centre_information(&h, &discs(p), sigma);
+            pose_bounds(&h, &cal_pose, std::slice::from_ref(p), &info_cal, &[info])[0]
         })
         .collect();
     let per_spot = (info_cal[0].try_inverse().unwrap()[(0, 0)]).sqrt();
@@ -203,6 +214,106 @@ fn default_method_at_the_pipeline_bound() {
         // reported sigma within 25 % of the spread.
         assert!(
             ratio[k] <= 1.3,
+            "parameter {k}: error {:.3} x the bound",
+            ratio[k]
+        );
+        let honest = reported[k] / ratio[k];
+        assert!(
+            (0.75..=1.25).contains(&honest),
+            "parameter {k}: reported / spread {honest:.3}"
+        );
+    }
+}
+
+/// Ten images over the workspace measured together (`measure_joint`): the map is refined
+/// with all ten poses. Against the bound of that design (the calibration image and the
+/// ten images, the homography and the ten poses unknown), which is lower than the
+/// per-image one.
+#[test]
+fn joint_measurement_at_the_k_image_bound() {
+    let h = image_from_ff(20.0, 0.4);
+    let cal_pose = PlanarPose::new(0.0, 0.0, 0.0).unwrap();
+    let poses: Vec<PlanarPose> = (0..10)
+        .map(|k| {
+            let k = f64::from(k);
+            let angle = 0.63 * k;
+            PlanarPose::new(65.0 * angle.cos(), 55.0 * angle.sin(), -3.0 + 0.6 * k).unwrap()
+        })
+        .collect();
+    let sigma = (NOISE * NOISE + 1.0 / 12.0).sqrt();
+    let cal_base = render(W, H, &h, &discs(&cal_pose), 10.0, PSF);
+    let info_cal = centre_information(&h, &discs(&cal_pose), sigma);
+    let bases: Vec<Vec<f64>> = poses
+        .iter()
+        .map(|p| render(W, H, &h, &discs(p), 10.0, PSF))
+        .collect();
+    let infos: Vec<Vec<Matrix2<f64>>> = poses
+        .iter()
+        .map(|p| centre_information(&h, &discs(p), sigma))
+        .collect();
+    let joint_bounds = pose_bounds(&h, &cal_pose, &poses, &info_cal, &infos);
+    let single_bounds: Vec<[f64; 3]> = poses
+        .iter()
+        .zip(&infos)
+        .map(|(p, info)| {
+            pose_bounds(
+                &h,
+                &cal_pose,
+                std::slice::from_ref(p),
+                &info_cal,
+                std::slice::from_ref(info),
+            )[0]
+        })
+        .collect();
+    let detector = Detector::new(DetectorConfig::default()).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1410);
+    let trials = 20;
+    let (mut err, mut rep) = ([0.0; 3], [0.0; 3]);
+    for _ in 0..trials {
+        let spots = detector.detect(&noisy(&cal_base, &mut rng)).unwrap();
+        let cal = calibrate(&spots, &layout(), cal_pose, &CalibrationConfig::default()).unwrap();
+        let images: Vec<_> = bases
+            .iter()
+            .map(|b| detector.detect(&noisy(b, &mut rng)).unwrap())
+            .collect();
+        let refs: Vec<&[spotcal_spots::Spot]> = images.iter().map(Vec::as_slice).collect();
+        let joint = measure_joint(&refs, &cal, 0.01).unwrap();
+        for ((m, pose), bound) in joint.poses.iter().zip(&poses).zip(&joint_bounds) {
+            let m = m.as_ref().unwrap();
+            let d = [
+                m.pose.a - pose.a,
+                m.pose.b - pose.b,
+                spotcal_planar::wrap(m.pose.phi - pose.phi),
+            ];
+            let sd = m.std();
+            for k in 0..3 {
+                err[k] += (d[k] / bound[k]).powi(2);
+                rep[k] += (sd[k] / bound[k]).powi(2);
+            }
+        }
+    }
+    let n = (trials * poses.len()) as f64;
+    let ratio = err.map(|e| (e / n).sqrt());
+    let reported = rep.map(|r| (r / n).sqrt());
+    let rms = |b: &[[f64; 3]], k: usize| {
+        (b.iter().map(|v| v[k] * v[k]).sum::<f64>() / b.len() as f64).sqrt()
+    };
+    eprintln!(
+        "joint over {} images: bound RMS a/b/phi {:.2} / {:.2} um / {:.1} urad (per image {:.2} / {:.2} um / {:.1} urad); \
+         error / bound {ratio:.3?}; reported / bound {reported:.3?}",
+        poses.len(),
+        rms(&joint_bounds, 0) * 1e3,
+        rms(&joint_bounds, 1) * 1e3,
+        rms(&joint_bounds, 2) * 1e6,
+        rms(&single_bounds, 0) * 1e3,
+        rms(&single_bounds, 1) * 1e3,
+        rms(&single_bounds, 2) * 1e6,
+    );
+    for k in 0..3 {
+        // Issue 14: joint estimation over >= 10 images at most 1.2x the K-image bound,
+        // the reported sigma within 25 % of the spread.
+        assert!(
+            ratio[k] <= 1.2,
             "parameter {k}: error {:.3} x the bound",
             ratio[k]
         );

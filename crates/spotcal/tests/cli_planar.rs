@@ -359,3 +359,60 @@ fn unverifiable_identifications_are_refused() {
     let err = String::from_utf8_lossy(&out.stderr).to_string();
     assert!(err.contains("intrinsics"), "{err}");
 }
+
+/// `planar measure --joint`: four images measured with the map; the poses keep every
+/// field of the single-image form, an unreadable image keeps its error, `-o` writes the
+/// refined calibration (readable by `measure` again).
+#[test]
+fn joint_measurement_refines_the_calibration() {
+    let cal = calibrate(&render_plate(
+        &PlanarPose::new(0.0, 690.0, 0.0).unwrap(),
+        &[],
+        "joint-cal.png",
+        11,
+    ));
+    let truths = [
+        (-20.0, 680.0, 0.3),
+        (15.0, 700.0, -0.2),
+        (25.0, 675.0, 1.0),
+        (-5.0, 705.0, -0.7),
+    ];
+    let mut args: Vec<String> = ["planar", "measure", "--joint", "--calibration"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    args.push(cal.to_str().unwrap().into());
+    for (k, &(a, b, phi)) in truths.iter().enumerate() {
+        let p = render_plate(
+            &PlanarPose::new(a, b, phi).unwrap(),
+            &[],
+            &format!("joint-{k}.png"),
+            20 + k as u64,
+        );
+        args.push(p.to_str().unwrap().into());
+    }
+    args.push("/no/such.png".into());
+    let refined = dir().join("joint-refined.json");
+    args.extend(["-o".into(), refined.to_str().unwrap().to_string()]);
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    let v = json(&spotcal(&argv));
+    for (p, &(a, b, phi)) in v["poses"].as_array().unwrap().iter().zip(&truths) {
+        assert!((p["a"].as_f64().unwrap() - a).abs() < 0.01, "{p}");
+        assert!((p["b"].as_f64().unwrap() - b).abs() < 0.01, "{p}");
+        assert!((p["phi"].as_f64().unwrap() - phi).abs() < 1e-4, "{p}");
+        for k in ["a", "b", "phi"] {
+            assert!(p["std"][k].as_f64().unwrap() > 0.0);
+        }
+        assert_eq!(p["leds"].as_array().unwrap().len(), 7);
+    }
+    assert!(v["poses"][4]["error"].is_string(), "{}", v["poses"][4]);
+    // The refined calibration is a calibration: `measure` reads it.
+    let again = json(&spotcal(&[
+        "planar",
+        "measure",
+        "--calibration",
+        refined.to_str().unwrap(),
+        args[5].as_str(),
+    ]));
+    assert!((again["poses"][0]["a"].as_f64().unwrap() - truths[0].0).abs() < 0.01);
+}

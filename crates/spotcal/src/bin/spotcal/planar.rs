@@ -1,4 +1,4 @@
-//! `spotcal planar calibrate | measure` (contract: `../shared/cli-contract.md`).
+//! `spotcal planar calibrate | measure [--joint]` (contract: `../shared/cli-contract.md`).
 
 use std::path::PathBuf;
 
@@ -7,9 +7,10 @@ use serde_json::json;
 use spotcal::io;
 use spotcal::planar::identify::{Handedness, IdentifyConfig};
 use spotcal::planar::{
-    CalibrationConfig, CalibrationMethod, PlanarError, PlanarPose, calibrate, measure,
+    Calibration, CalibrationConfig, CalibrationMethod, PlanarError, PlanarPose, PoseMeasurement,
+    calibrate, measure, measure_joint,
 };
-use spotcal::spots::{Detector, DetectorConfig, Polarity};
+use spotcal::spots::{Detector, DetectorConfig, Polarity, Spot};
 
 use super::Failure;
 
@@ -108,7 +109,12 @@ pub(crate) struct MeasureArgs {
     /// Spot polarity.
     #[arg(long, value_enum, default_value = "bright")]
     polarity: PolarityArg,
-    /// Write the JSON here instead of stdout.
+    /// Refine the calibration's map together with every image's pose (the map's prior is
+    /// the calibration's covariance). The poses are printed; `-o` writes the refined
+    /// calibration.
+    #[arg(long)]
+    joint: bool,
+    /// Write the JSON here instead of stdout (with `--joint`: the refined calibration).
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
 }
@@ -197,22 +203,62 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
 fn run_measure(a: &MeasureArgs) -> Result<(), Failure> {
     let cal = io::read_calibration(&a.calibration)?;
     let det = detector(a.polarity)?;
+    let detected: Vec<Result<Vec<Spot>, String>> = a
+        .images
+        .iter()
+        .map(|path| {
+            io::read_frame(path)
+                .map_err(|e| e.to_string())
+                .and_then(|f| match &cal.camera {
+                    Some(c) => same_size(c, &f)
+                        .map(|()| f)
+                        .map_err(|e| format!("the calibration's camera: {e}")),
+                    None => Ok(f),
+                })
+                .and_then(|f| det.detect(&f).map_err(|e| e.to_string()))
+        })
+        .collect();
+    // The spots' own centre uncertainties are used; 0.01 px where a spot has none.
+    let (results, refined): (Vec<Result<PoseMeasurement, String>>, Option<Calibration>) = if a.joint
+    {
+        let spots: Vec<&[Spot]> = detected
+            .iter()
+            .filter_map(|d| d.as_ref().ok().map(Vec::as_slice))
+            .collect();
+        let joint = measure_joint(&spots, &cal, 0.01)
+            .map_err(|e| Failure::Input(format!("--joint: {e}")))?;
+        let mut each = joint.poses.into_iter();
+        let results = detected
+            .iter()
+            .map(|d| match d {
+                Ok(_) => each
+                    .next()
+                    .unwrap_or_else(|| {
+                        Err(PlanarError::Degenerate {
+                            reason: "not measured".into(),
+                        })
+                    })
+                    .map_err(|e| e.to_string()),
+                Err(e) => Err(e.clone()),
+            })
+            .collect();
+        (results, Some(joint.calibration))
+    } else {
+        let results = detected
+            .iter()
+            .map(|d| {
+                d.as_ref()
+                    .map_err(Clone::clone)
+                    .and_then(|spots| measure(spots, &cal, 0.01).map_err(|e| e.to_string()))
+            })
+            .collect();
+        (results, None)
+    };
     let mut poses = Vec::new();
     let mut measured = 0;
     let mut last_error = String::new();
-    for path in &a.images {
+    for (path, result) in a.images.iter().zip(results) {
         let name = path.display().to_string();
-        let result = io::read_frame(path)
-            .map_err(|e| e.to_string())
-            .and_then(|f| match &cal.camera {
-                Some(c) => same_size(c, &f)
-                    .map(|()| f)
-                    .map_err(|e| format!("the calibration's camera: {e}")),
-                None => Ok(f),
-            })
-            .and_then(|f| det.detect(&f).map_err(|e| e.to_string()))
-            // The spots' own centre uncertainties are used; 0.01 px where a spot has none.
-            .and_then(|spots| measure(&spots, &cal, 0.01).map_err(|e| e.to_string()));
         match result {
             Ok(m) => {
                 measured += 1;
@@ -234,7 +280,15 @@ fn run_measure(a: &MeasureArgs) -> Result<(), Failure> {
             "no image could be measured ({last_error})"
         )));
     }
-    io::write_json(&json!({ "poses": poses }), a.output.as_deref())?;
+    match &refined {
+        Some(c) => {
+            if let Some(p) = &a.output {
+                io::write_json(&io::calibration_json(c), Some(p))?;
+            }
+            io::write_json(&json!({ "poses": poses }), None)?;
+        }
+        None => io::write_json(&json!({ "poses": poses }), a.output.as_deref())?,
+    }
     Ok(())
 }
 
