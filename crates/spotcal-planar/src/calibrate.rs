@@ -218,7 +218,7 @@ pub fn calibrate(
             // Fit the map to centres corrected by the bias the current map predicts; it
             // varies slowly with the map, so two rounds leave nothing measurable.
             for _ in 0..2 {
-                let corrected = unbiased(
+                let corrected = identify::unbiased(
                     &img,
                     &ff,
                     est.homography.image_from_plane(),
@@ -402,27 +402,6 @@ fn contours_of(
                 contour_px,
                 centre_px: Some(undistort(camera, &s.centre)?),
             })
-        })
-        .collect()
-}
-
-/// `centres` (images of discs of `radius` centred at `ff`) less the perspective bias that
-/// `image_from_ff` predicts for each: the images of the discs' centres. `None` when a disc
-/// has no finite image.
-pub(crate) fn unbiased(
-    centres: &[Point2<f64>],
-    ff: &[Point2<f64>],
-    image_from_ff: &nalgebra::Matrix3<f64>,
-    radius: f64,
-) -> Option<Vec<Point2<f64>>> {
-    let inverse = image_from_ff.try_inverse();
-    centres
-        .iter()
-        .zip(ff)
-        .map(|(c, x)| {
-            let bias = identify::disc_image_centre(image_from_ff, inverse.as_ref(), x, radius)?
-                - identify::apply_map(image_from_ff, x)?;
-            Some(c - bias)
         })
         .collect()
 }

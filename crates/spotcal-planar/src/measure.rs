@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, Matrix2, Matrix3, Point2, SMatrix};
 use spotcal_spots::Spot;
 
 use crate::PlanarPose;
-use crate::calibrate::{Calibration, CalibrationMethod, unbiased, undistort};
+use crate::calibrate::{Calibration, CalibrationMethod, undistort};
 use crate::identify::{self, IdentifyConfig, Observation};
 use crate::joint;
 use crate::pose::fit_pose;
@@ -45,7 +45,7 @@ impl PoseMeasurement {
 ///
 /// The [crate-level quick start](crate) renders a plate at a known pose, calibrates and measures a new pose.
 pub fn measure(spots: &[Spot], cal: &Calibration, fallback_std_px: f64) -> Result<PoseMeasurement> {
-    measure_detail(spots, cal, fallback_std_px).map(|(m, _)| m)
+    measure_detail(spots, cal, fallback_std_px, true).map(|(m, _)| m)
 }
 
 /// An image's identified LEDs as the joint refinement takes them.
@@ -56,11 +56,13 @@ pub(crate) struct Matched {
 }
 
 /// [`measure`], with the identified LEDs when the pose came from their centres (not from
-/// contour circles).
+/// contour circles). `refine_map`: refine the pose together with the map (off when the
+/// caller refines all its images' poses together with the map anyway).
 pub(crate) fn measure_detail(
     spots: &[Spot],
     cal: &Calibration,
     fallback_std_px: f64,
+    refine_map: bool,
 ) -> Result<(PoseMeasurement, Option<Matched>)> {
     let h = &cal.ff_from_image;
     let centres: Vec<Point2<f64>> = spots
@@ -176,11 +178,9 @@ pub(crate) fn measure_detail(
         for _ in 0..2 {
             let at: Vec<Point2<f64>> = ee.iter().map(|p| fit.pose.apply(p)).collect();
             let seen: Vec<Point2<f64>> = id.matches.iter().map(|m| centres[m.spot]).collect();
-            let corrected =
-                unbiased(&seen, &at, h.image_from_plane(), radius).ok_or_else(|| {
-                    PlanarError::Degenerate {
-                        reason: "an LED's disc has no image".into(),
-                    }
+            let corrected = identify::unbiased(&seen, &at, h.image_from_plane(), radius)
+                .ok_or_else(|| PlanarError::Degenerate {
+                    reason: "an LED's disc has no image".into(),
                 })?;
             let ff: Vec<Point2<f64>> = corrected
                 .iter()
@@ -208,7 +208,7 @@ pub(crate) fn measure_detail(
             .collect(),
     });
     let joint = match (&cal.covariance, &matched) {
-        (Some(cov_g), Some(m)) => joint::refine(
+        (Some(cov_g), Some(m)) if refine_map => joint::refine(
             &g,
             cov_g,
             joint::View {

@@ -2,8 +2,9 @@
 //! centres constrain the map `ff_from_image` as well as its own pose, so the map is
 //! refined with all the poses at once (`joint::refine_views`), the calibration's
 //! covariance as its prior (the calibration pose fixes the frame). Each image is first
-//! identified and measured on its own ([`measure`](crate::measure)); those that fail keep
-//! their error and take no part.
+//! identified and measured on its own ([`measure`](crate::measure) without its map
+//! refinement: that start is refined with the others); those that fail keep their error
+//! and take no part.
 
 use spotcal_geometry::homography::Homography;
 use spotcal_spots::Spot;
@@ -49,7 +50,8 @@ pub fn measure_joint(
     }
     let each: Vec<_> = images
         .iter()
-        .map(|spots| measure_detail(spots, cal, fallback_std_px))
+        // Each image alone only starts the joint refinement: no per-image map refinement.
+        .map(|spots| measure_detail(spots, cal, fallback_std_px, false))
         .collect();
     let used: Vec<usize> = each
         .iter()

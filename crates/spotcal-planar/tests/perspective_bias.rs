@@ -10,38 +10,33 @@
 // Tests may panic on a broken invariant: that is a failure report.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use nalgebra::{Matrix3, Point2, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use spotcal_planar::{
-    CalibrationConfig, CalibrationMethod, Led, LedLayout, PlanarPose, calibrate, measure,
+    CalibrationConfig, CalibrationMethod, LedLayout, PlanarPose, calibrate, measure,
 };
 use spotcal_render::{PlaneDisc, SpotScene, render};
 use spotcal_spots::{Detector, DetectorConfig, Frame, Spot};
+use spotcal_testkit::planar::numbered_layout;
 
 const RADIUS: f64 = 6.0;
 const W: usize = 1280;
 const H: usize = 1024;
 
 fn layout() -> LedLayout {
-    let p = [
-        (0.0, 0.0),
-        (60.0, 5.0),
-        (-8.0, 55.0),
-        (45.0, 62.0),
-        (70.0, 40.0),
-        (25.0, 28.0),
-        (-40.0, 30.0),
-    ];
-    let leds = p
-        .iter()
-        .enumerate()
-        .map(|(i, &(x, y))| Led {
-            id: format!("L{i}"),
-            position: Point2::new(x, y),
-        })
-        .collect();
-    LedLayout::new(RADIUS, leds).unwrap()
+    numbered_layout(
+        RADIUS,
+        &[
+            (0.0, 0.0),
+            (60.0, 5.0),
+            (-8.0, 55.0),
+            (45.0, 62.0),
+            (70.0, 40.0),
+            (25.0, 28.0),
+            (-40.0, 30.0),
+        ],
+    )
 }
 
 /// `image_from_ff`: f = 1350 px, the plate 350 mm away, tilted 35 degrees about x.

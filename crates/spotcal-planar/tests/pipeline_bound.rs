@@ -21,31 +21,23 @@ use nalgebra::{DMatrix, Matrix2, Matrix3, Point2};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use spotcal_planar::measure_joint;
-use spotcal_planar::{CalibrationConfig, PlanarPose, calibrate, measure};
+use spotcal_planar::{CalibrationConfig, PlanarPose, PoseMeasurement, calibrate, measure};
 use spotcal_spots::{Detector, DetectorConfig, Frame};
-use spotcal_testkit::exact_render::{PlaneDisc, render, render_shift_gradients};
+use spotcal_testkit::exact_render::{self, PlaneDisc, render, render_shift_gradients};
 use spotcal_testkit::planar::small_leds::{H, RADIUS, W, image_from_ff, layout};
 
 const NOISE: f64 = 1.5;
 const PSF: f64 = 0.9;
 
-/// The image centre of the disc of radius `RADIUS` at `x` under `h` (the conic's centre).
+/// The image centre of the disc of radius `RADIUS` at `x` under `h` (the conic's centre;
+/// the test renderer's, not the library's).
 fn disc_image_centre(h: &Matrix3<f64>, x: &Point2<f64>) -> Point2<f64> {
-    let q = Matrix3::new(
-        1.0,
-        0.0,
-        -x.x,
-        0.0,
-        1.0,
-        -x.y,
-        -x.x,
-        -x.y,
-        x.x * x.x + x.y * x.y - RADIUS * RADIUS,
-    );
-    let hi = h.try_inverse().unwrap();
-    let c = hi.transpose() * q * hi;
-    let a = Matrix2::new(c[(0, 0)], c[(0, 1)], c[(1, 0)], c[(1, 1)]);
-    Point2::from(-(a.try_inverse().unwrap() * nalgebra::Vector2::new(c[(0, 2)], c[(1, 2)])))
+    let disc = PlaneDisc {
+        centre: *x,
+        radius: RADIUS,
+        amplitude: 1.0,
+    };
+    exact_render::disc_image_centre(h, &disc)
 }
 
 fn discs(pose: &PlanarPose) -> Vec<PlaneDisc> {
@@ -148,6 +140,58 @@ fn noisy(base: &[f64], rng: &mut rand_chacha::ChaCha8Rng) -> Frame {
     Frame::gray8(W, H, px).unwrap()
 }
 
+/// Sums over measured poses of (error / bound)^2 and (reported sigma / bound)^2 for
+/// (a, b, phi).
+#[derive(Default)]
+struct Tally {
+    err: [f64; 3],
+    rep: [f64; 3],
+    n: usize,
+}
+
+impl Tally {
+    fn add(&mut self, m: &PoseMeasurement, truth: &PlanarPose, bound: &[f64; 3]) {
+        let d = [
+            m.pose.a - truth.a,
+            m.pose.b - truth.b,
+            spotcal_planar::wrap(m.pose.phi - truth.phi),
+        ];
+        let sd = m.std();
+        for k in 0..3 {
+            self.err[k] += (d[k] / bound[k]).powi(2);
+            self.rep[k] += (sd[k] / bound[k]).powi(2);
+        }
+        self.n += 1;
+    }
+
+    /// RMS of error / bound and of reported sigma / bound.
+    fn ratios(&self) -> ([f64; 3], [f64; 3]) {
+        let n = self.n as f64;
+        (
+            self.err.map(|e| (e / n).sqrt()),
+            self.rep.map(|r| (r / n).sqrt()),
+        )
+    }
+
+    /// Each parameter's error at most `limit` times the bound, its reported sigma within
+    /// 25 % of the spread.
+    fn check(&self, limit: f64) {
+        let (ratio, reported) = self.ratios();
+        for k in 0..3 {
+            assert!(
+                ratio[k] <= limit,
+                "parameter {k}: error {:.3} x the bound",
+                ratio[k]
+            );
+            let honest = reported[k] / ratio[k];
+            assert!(
+                (0.75..=1.25).contains(&honest),
+                "parameter {k}: reported / spread {honest:.3}"
+            );
+        }
+    }
+}
+
 #[test]
 fn default_method_at_the_pipeline_bound() {
     let h = image_from_ff(20.0, 0.4);
@@ -174,8 +218,7 @@ fn default_method_at_the_pipeline_bound() {
     let detector = Detector::new(DetectorConfig::default()).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(14);
     let trials = 40;
-    // Sums over poses and trials of error^2 / bound^2, and of reported^2 / bound^2.
-    let (mut err, mut rep) = ([0.0; 3], [0.0; 3]);
+    let mut tally = Tally::default();
     for _ in 0..trials {
         let spots = detector.detect(&noisy(&cal_base, &mut rng)).unwrap();
         let cal = calibrate(&spots, &layout(), cal_pose, &CalibrationConfig::default()).unwrap();
@@ -186,21 +229,10 @@ fn default_method_at_the_pipeline_bound() {
                 0.01,
             )
             .unwrap();
-            let d = [
-                m.pose.a - pose.a,
-                m.pose.b - pose.b,
-                spotcal_planar::wrap(m.pose.phi - pose.phi),
-            ];
-            let sd = m.std();
-            for k in 0..3 {
-                err[k] += (d[k] / bound[k]).powi(2);
-                rep[k] += (sd[k] / bound[k]).powi(2);
-            }
+            tally.add(&m, pose, bound);
         }
     }
-    let n = (trials * poses.len()) as f64;
-    let ratio = err.map(|e| (e / n).sqrt());
-    let reported = rep.map(|r| (r / n).sqrt());
+    let (ratio, reported) = tally.ratios();
     eprintln!(
         "pipeline bound (K = 1, exact renders, {NOISE} DN): spot centre bound {per_spot:.4} px; \
          pose bounds a/b/phi {:?}; error / bound {ratio:.3?}; reported / bound {reported:.3?}",
@@ -209,20 +241,9 @@ fn default_method_at_the_pipeline_bound() {
             .map(|b| [b[0] * 1e3, b[1] * 1e3, b[2] * 1e6])
             .collect::<Vec<_>>()
     );
-    for k in 0..3 {
-        // Issue 14: the default's pose RMS at most 1.3x the per-image bound, and its
-        // reported sigma within 25 % of the spread.
-        assert!(
-            ratio[k] <= 1.3,
-            "parameter {k}: error {:.3} x the bound",
-            ratio[k]
-        );
-        let honest = reported[k] / ratio[k];
-        assert!(
-            (0.75..=1.25).contains(&honest),
-            "parameter {k}: reported / spread {honest:.3}"
-        );
-    }
+    // Issue 14: the default's pose RMS at most 1.3x the per-image bound, and its
+    // reported sigma within 25 % of the spread.
+    tally.check(1.3);
 }
 
 /// Ten images over the workspace measured together (`measure_joint`): the map is refined
@@ -268,7 +289,7 @@ fn joint_measurement_at_the_k_image_bound() {
     let detector = Detector::new(DetectorConfig::default()).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1410);
     let trials = 20;
-    let (mut err, mut rep) = ([0.0; 3], [0.0; 3]);
+    let mut tally = Tally::default();
     for _ in 0..trials {
         let spots = detector.detect(&noisy(&cal_base, &mut rng)).unwrap();
         let cal = calibrate(&spots, &layout(), cal_pose, &CalibrationConfig::default()).unwrap();
@@ -279,22 +300,10 @@ fn joint_measurement_at_the_k_image_bound() {
         let refs: Vec<&[spotcal_spots::Spot]> = images.iter().map(Vec::as_slice).collect();
         let joint = measure_joint(&refs, &cal, 0.01).unwrap();
         for ((m, pose), bound) in joint.poses.iter().zip(&poses).zip(&joint_bounds) {
-            let m = m.as_ref().unwrap();
-            let d = [
-                m.pose.a - pose.a,
-                m.pose.b - pose.b,
-                spotcal_planar::wrap(m.pose.phi - pose.phi),
-            ];
-            let sd = m.std();
-            for k in 0..3 {
-                err[k] += (d[k] / bound[k]).powi(2);
-                rep[k] += (sd[k] / bound[k]).powi(2);
-            }
+            tally.add(m.as_ref().unwrap(), pose, bound);
         }
     }
-    let n = (trials * poses.len()) as f64;
-    let ratio = err.map(|e| (e / n).sqrt());
-    let reported = rep.map(|r| (r / n).sqrt());
+    let (ratio, reported) = tally.ratios();
     let rms = |b: &[[f64; 3]], k: usize| {
         (b.iter().map(|v| v[k] * v[k]).sum::<f64>() / b.len() as f64).sqrt()
     };
@@ -309,18 +318,7 @@ fn joint_measurement_at_the_k_image_bound() {
         rms(&single_bounds, 1) * 1e3,
         rms(&single_bounds, 2) * 1e6,
     );
-    for k in 0..3 {
-        // Issue 14: joint estimation over >= 10 images at most 1.2x the K-image bound,
-        // the reported sigma within 25 % of the spread.
-        assert!(
-            ratio[k] <= 1.2,
-            "parameter {k}: error {:.3} x the bound",
-            ratio[k]
-        );
-        let honest = reported[k] / ratio[k];
-        assert!(
-            (0.75..=1.25).contains(&honest),
-            "parameter {k}: reported / spread {honest:.3}"
-        );
-    }
+    // Issue 14: joint estimation over >= 10 images at most 1.2x the K-image bound, the
+    // reported sigma within 25 % of the spread.
+    tally.check(1.2);
 }

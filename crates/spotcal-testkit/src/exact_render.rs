@@ -67,35 +67,58 @@ fn image_ellipse(
     (centre, a, b, axis)
 }
 
+/// The Legendre polynomial `P_n(x)` and its derivative (the three-term recurrence).
+fn legendre(n: usize, x: f64) -> (f64, f64) {
+    let (mut p0, mut p1) = (1.0, x);
+    for k in 2..=n {
+        let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
+        p0 = p1;
+        p1 = p2;
+    }
+    (p1, n as f64 * (x * p1 - p0) / (x * x - 1.0))
+}
+
 /// Gauss-Legendre nodes and weights on [-1, 1] (Newton on the Legendre recurrence).
 fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
     (0..n)
         .map(|i| {
             let mut x = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
             for _ in 0..100 {
-                let (mut p0, mut p1) = (1.0, x);
-                for k in 2..=n {
-                    let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
-                    p0 = p1;
-                    p1 = p2;
-                }
-                let dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
-                let dx = p1 / dp;
+                let (p, dp) = legendre(n, x);
+                let dx = p / dp;
                 x -= dx;
                 if dx.abs() < 1e-15 {
                     break;
                 }
             }
-            let (mut p0, mut p1) = (1.0, x);
-            for k in 2..=n {
-                let p2 = ((2 * k - 1) as f64 * x * p1 - (k - 1) as f64 * p0) / k as f64;
-                p0 = p1;
-                p1 = p2;
-            }
-            let dp = n as f64 * (x * p1 - p0) / (x * x - 1.0);
+            let (_, dp) = legendre(n, x);
             (x, 2.0 / ((1.0 - x * x) * dp * dp))
         })
         .collect()
+}
+
+/// The centre of the image of `disc` under `image_from_plane` (the centre of its conic),
+/// px: where a detector should place that disc.
+pub fn disc_image_centre(image_from_plane: &Matrix3<f64>, disc: &PlaneDisc) -> Point2<f64> {
+    Point2::from(image_ellipse(image_from_plane, disc).0)
+}
+
+/// `p` in the axes of the ellipse centred at `c` with unit major axis `axis`.
+fn in_axes(p: &Vector2<f64>, c: &Vector2<f64>, axis: &Vector2<f64>) -> (f64, f64) {
+    let q = p - c;
+    (q.dot(axis), axis.x * q.y - axis.y * q.x)
+}
+
+/// The inclusive pixel box `[x0, y0, x1, y1]` where a disc image centred at `c` with
+/// semi-major axis `a` differs from the background: six PSF sigmas and a pixel beyond.
+fn window(c: &Vector2<f64>, a: f64, psf_sigma: f64, width: usize, height: usize) -> [usize; 4] {
+    let reach = a + 6.0 * psf_sigma + 1.0;
+    [
+        (c.x - reach).floor().max(0.0) as usize,
+        (c.y - reach).floor().max(0.0) as usize,
+        ((c.x + reach).ceil() as usize).min(width - 1),
+        ((c.y + reach).ceil() as usize).min(height - 1),
+    ]
 }
 
 fn big_phi(z: f64) -> f64 {
@@ -134,18 +157,14 @@ pub fn render(
     let mut img = vec![background; width * height];
     for d in discs {
         let (c, a, b, axis) = image_ellipse(image_from_plane, d);
-        let reach = a + 6.0 * psf_sigma + 1.0;
-        let x0 = (c.x - reach).floor().max(0.0) as usize;
-        let y0 = (c.y - reach).floor().max(0.0) as usize;
-        let x1 = ((c.x + reach).ceil() as usize).min(width - 1);
-        let y1 = ((c.y + reach).ceil() as usize).min(height - 1);
+        let [x0, y0, x1, y1] = window(&c, a, psf_sigma, width, height);
         for y in y0..=y1 {
             for x in x0..=x1 {
                 let mut acc = 0.0;
                 for &(gx, wx) in &px_nodes {
                     for &(gy, wy) in &px_nodes {
-                        let p = Vector2::new(x as f64 + 0.5 * gx, y as f64 + 0.5 * gy) - c;
-                        let (u, v) = (p.dot(&axis), axis.x * p.y - axis.y * p.x);
+                        let p = Vector2::new(x as f64 + 0.5 * gx, y as f64 + 0.5 * gy);
+                        let (u, v) = in_axes(&p, &c, &axis);
                         acc += 0.25 * wx * wy * blurred(u, v, a, b, psf_sigma, &t_nodes);
                     }
                 }
@@ -174,15 +193,10 @@ pub fn render_shift_gradients(
     for d in discs {
         let (c, a, b, axis) = image_ellipse(image_from_plane, d);
         let at = |x: f64, y: f64| {
-            let p = Vector2::new(x, y) - c;
-            let (u, v) = (p.dot(&axis), axis.x * p.y - axis.y * p.x);
+            let (u, v) = in_axes(&Vector2::new(x, y), &c, &axis);
             blurred(u, v, a, b, psf_sigma, &t_nodes)
         };
-        let reach = a + 6.0 * psf_sigma + 1.0;
-        let x0 = (c.x - reach).floor().max(0.0) as usize;
-        let y0 = (c.y - reach).floor().max(0.0) as usize;
-        let x1 = ((c.x + reach).ceil() as usize).min(width - 1);
-        let y1 = ((c.y + reach).ceil() as usize).min(height - 1);
+        let [x0, y0, x1, y1] = window(&c, a, psf_sigma, width, height);
         for y in y0..=y1 {
             for x in x0..=x1 {
                 let (xf, yf) = (x as f64, y as f64);

@@ -67,12 +67,27 @@ pub fn ukatc_layout() -> LedLayout {
     LedLayout::new(0.1, leds).unwrap()
 }
 
+/// A layout of discs of `radius` mm at `points` (EE frame, mm), ids `L0`, `L1`, ...
+pub fn numbered_layout(radius: f64, points: &[(f64, f64)]) -> LedLayout {
+    let leds = points
+        .iter()
+        .enumerate()
+        .map(|(i, &(x, y))| Led {
+            id: format!("L{i}"),
+            position: Point2::new(x, y),
+        })
+        .collect();
+    LedLayout::new(radius, leds).unwrap()
+}
+
 /// Issue 14's scene for renders by [`crate::exact_render`]: 7 LEDs of 2.5 mm radius in
 /// another asymmetric layout than [`layout`], seen by a 1280 x 1024 camera with
 /// f = 1350 px from 760 mm (4.4 px LED radius).
 pub mod small_leds {
-    use nalgebra::{Matrix3, Point2, Vector3};
-    use spotcal_planar::{Led, LedLayout};
+    use nalgebra::{Matrix3, Vector3};
+    use spotcal_planar::LedLayout;
+
+    use super::numbered_layout;
 
     /// Image width, px.
     pub const W: usize = 1280;
@@ -83,24 +98,18 @@ pub mod small_leds {
 
     /// The layout (ids `L0`..`L6`).
     pub fn layout() -> LedLayout {
-        let p = [
-            (0.0, 0.0),
-            (42.0, 3.0),
-            (-5.0, 38.0),
-            (30.0, 47.0),
-            (55.0, 30.0),
-            (18.0, 20.0),
-            (-30.0, 22.0),
-        ];
-        let leds = p
-            .iter()
-            .enumerate()
-            .map(|(i, &(x, y))| Led {
-                id: format!("L{i}"),
-                position: Point2::new(x, y),
-            })
-            .collect();
-        LedLayout::new(RADIUS, leds).unwrap()
+        numbered_layout(
+            RADIUS,
+            &[
+                (0.0, 0.0),
+                (42.0, 3.0),
+                (-5.0, 38.0),
+                (30.0, 47.0),
+                (55.0, 30.0),
+                (18.0, 20.0),
+                (-30.0, 22.0),
+            ],
+        )
     }
 
     /// `image_from_ff`: principal point at the centre, the plate 760 mm away, rolled by

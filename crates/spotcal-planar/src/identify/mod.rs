@@ -34,7 +34,7 @@
 mod image;
 mod lattice;
 mod model;
-pub(crate) use model::{apply as apply_map, disc_image_centre};
+pub(crate) use model::{disc_image_centre, unbiased};
 mod plane;
 mod spatial;
 mod verify;

@@ -121,6 +121,27 @@ pub(crate) fn disc_image_centre(
     (centre.iter().all(|v| v.is_finite())).then(|| Point2::from(centre))
 }
 
+/// `centres` (images of discs of `radius` centred at `ff`) less the perspective bias that
+/// `image_from_ff` predicts for each: the images of the discs' centres. `None` when a disc
+/// has no finite image.
+pub(crate) fn unbiased(
+    centres: &[Point2<f64>],
+    ff: &[Point2<f64>],
+    image_from_ff: &Matrix3<f64>,
+    radius: f64,
+) -> Option<Vec<Point2<f64>>> {
+    let inverse = image_from_ff.try_inverse();
+    centres
+        .iter()
+        .zip(ff)
+        .map(|(c, x)| {
+            let bias = disc_image_centre(image_from_ff, inverse.as_ref(), x, radius)?
+                - apply(image_from_ff, x)?;
+            Some(c - bias)
+        })
+        .collect()
+}
+
 pub(crate) fn apply(m: &Matrix3<f64>, x: &Point2<f64>) -> Option<Point2<f64>> {
     let q = m * Vector3::new(x.x, x.y, 1.0);
     (q.z.abs() > 1e-12 && q.iter().all(|v| v.is_finite()))
@@ -145,16 +166,7 @@ pub(crate) fn fit(
     else {
         return Some(first);
     };
-    let first_inverse = first.map.try_inverse();
-    let corrected: Vec<Point2<f64>> = src
-        .iter()
-        .zip(dst)
-        .map(|(x, y)| {
-            let bias = disc_image_centre(&first.map, first_inverse.as_ref(), x, r)?
-                - apply(&first.map, x)?;
-            Some(y - bias)
-        })
-        .collect::<Option<_>>()?;
+    let corrected = unbiased(dst, src, &first.map, r)?;
     let mut second = fit_points(model, src, &corrected, w)?;
     second.radius = Some(r);
     second.inverse = second.map.try_inverse();
