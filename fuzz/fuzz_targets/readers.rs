@@ -21,7 +21,7 @@ fuzz_target!(|data: &[u8]| {
     if std::fs::write(path, body).is_err() {
         return;
     }
-    match pick % 8 {
+    match pick % 9 {
         0 => drop(io::read_layout(path)),
         1 => drop(io::read_calibration(path)),
         2 => drop(io::read_intrinsics(path)),
@@ -29,6 +29,7 @@ fuzz_target!(|data: &[u8]| {
         4 => drop(io::read_laser_samples(path)),
         5 => drop(io::read_handeye_poses(path)),
         6 => drop(io::read_geometry(path)),
-        _ => drop(io::read_measurements(path)),
+        7 => drop(io::read_measurements(path)),
+        _ => drop(io::read_calibration_images(path)),
     }
 });

@@ -46,6 +46,29 @@ pub enum PlanarError {
         /// Why.
         reason: String,
     },
+    /// One of several calibration images failed (`view` indexes them, from 0).
+    #[error("calibration image {view}: {source}")]
+    InView {
+        /// Which image.
+        view: usize,
+        /// What went wrong with it.
+        source: Box<PlanarError>,
+    },
+    /// A calibration image's LEDs do not fit the map that all the images fit (its pose
+    /// is wrong, or lens distortion that the map cannot absorb).
+    #[error(
+        "its LEDs lie {rms_px:.3} px (RMS per axis) from the map the images fit, \
+         {ratio:.1}x their noise ({noise_px:.4} px): is its pose right? (lens distortion \
+         that one map cannot absorb does this too: give the intrinsics or a model tolerance)"
+    )]
+    ViewMismatch {
+        /// RMS residual per axis, px.
+        rms_px: f64,
+        /// The centres' noise per axis, px.
+        noise_px: f64,
+        /// `rms_px / noise_px`.
+        ratio: f64,
+    },
     /// An error from the geometry layer.
     #[error(transparent)]
     Geometry(#[from] spotcal_geometry::GeometryError),

@@ -19,7 +19,10 @@ mod measure_joint;
 mod pose;
 pub mod stats;
 
-pub use calibrate::{Calibration, CalibrationConfig, CalibrationMethod, calibrate};
+pub use calibrate::{
+    Calibration, CalibrationConfig, CalibrationMethod, CalibrationView, ViewReport, calibrate,
+    calibrate_views,
+};
 pub use error::{PlanarError, Result};
 pub use layout::{Led, LedLayout, Symmetry};
 pub use measure::{PoseMeasurement, measure};

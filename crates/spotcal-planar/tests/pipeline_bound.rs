@@ -21,7 +21,10 @@ use nalgebra::{DMatrix, Matrix2, Matrix3, Point2};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use spotcal_planar::measure_joint;
-use spotcal_planar::{CalibrationConfig, PlanarPose, PoseMeasurement, calibrate, measure};
+use spotcal_planar::{
+    CalibrationConfig, CalibrationView, PlanarPose, PoseMeasurement, calibrate, calibrate_views,
+    measure,
+};
 use spotcal_spots::{Detector, DetectorConfig, Frame};
 use spotcal_testkit::exact_render::{self, PlaneDisc, render, render_shift_gradients};
 use spotcal_testkit::planar::small_leds::{H, RADIUS, W, image_from_ff, layout};
@@ -67,14 +70,14 @@ fn centre_information(h: &Matrix3<f64>, discs: &[PlaneDisc], sigma: f64) -> Vec<
         .collect()
 }
 
-/// The bounds on (a, b, phi) at each of `poses`, from the calibration image at `cal` and
-/// one image at each pose, the homography unknown (`poses.len()` = 1: the per-image
-/// bound; more: the joint estimate's).
+/// The bounds on (a, b, phi) at each of `poses`, from the calibration images at the
+/// known poses `cals` and one image at each pose, the homography unknown (`poses.len()` =
+/// 1: the per-image bound; more: the joint estimate's).
 fn pose_bounds(
     h: &Matrix3<f64>,
-    cal: &PlanarPose,
+    cals: &[PlanarPose],
     poses: &[PlanarPose],
-    info_cal: &[Matrix2<f64>],
+    info_cals: &[Vec<Matrix2<f64>>],
     info_poses: &[Vec<Matrix2<f64>>],
 ) -> Vec<[f64; 3]> {
     let ee = layout().positions();
@@ -82,9 +85,10 @@ fn pose_bounds(
     // theta: the 8 entries of h (h[2][2] fixed), then a, b, phi of each pose.
     let predict = |t: &[f64]| -> Vec<Point2<f64>> {
         let m = Matrix3::new(t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], h[(2, 2)]);
-        let mut out: Vec<Point2<f64>> = ee
+        let mut out: Vec<Point2<f64>> = cals
             .iter()
-            .map(|e| disc_image_centre(&m, &cal.apply(e)))
+            .flat_map(|cal| ee.iter().map(move |e| cal.apply(e)))
+            .map(|x| disc_image_centre(&m, &x))
             .collect();
         for k in 0..poses.len() {
             let p = PlanarPose::new(t[8 + 3 * k], t[9 + 3 * k], t[10 + 3 * k]).unwrap();
@@ -96,7 +100,7 @@ fn pose_bounds(
     for p in poses {
         t0.extend([p.a, p.b, p.phi]);
     }
-    let n = ee.len() * (1 + poses.len());
+    let n = ee.len() * (cals.len() + poses.len());
     let mut j = DMatrix::zeros(2 * n, np);
     for k in 0..np {
         let step = 1e-6 * t0[k].abs().max(1e-3);
@@ -110,8 +114,9 @@ fn pose_bounds(
         }
     }
     let mut fisher = DMatrix::zeros(np, np);
-    for (i, f) in info_cal
+    for (i, f) in info_cals
         .iter()
+        .flatten()
         .chain(info_poses.iter().flatten())
         .enumerate()
     {
@@ -211,7 +216,13 @@ fn default_method_at_the_pipeline_bound() {
         .iter()
         .map(|p| {
             let info = centre_information(&h, &discs(p), sigma);
-            pose_bounds(&h, &cal_pose, std::slice::from_ref(p), &info_cal, &[info])[0]
+            pose_bounds(
+                &h,
+                &[cal_pose],
+                std::slice::from_ref(p),
+                std::slice::from_ref(&info_cal),
+                &[info],
+            )[0]
         })
         .collect();
     let per_spot = (info_cal[0].try_inverse().unwrap()[(0, 0)]).sqrt();
@@ -272,14 +283,15 @@ fn joint_measurement_at_the_k_image_bound() {
         .iter()
         .map(|p| centre_information(&h, &discs(p), sigma))
         .collect();
-    let joint_bounds = pose_bounds(&h, &cal_pose, &poses, &info_cal, &infos);
+    let info_cal = [info_cal];
+    let joint_bounds = pose_bounds(&h, &[cal_pose], &poses, &info_cal, &infos);
     let single_bounds: Vec<[f64; 3]> = poses
         .iter()
         .zip(&infos)
         .map(|(p, info)| {
             pose_bounds(
                 &h,
-                &cal_pose,
+                &[cal_pose],
                 std::slice::from_ref(p),
                 &info_cal,
                 std::slice::from_ref(info),
@@ -321,4 +333,117 @@ fn joint_measurement_at_the_k_image_bound() {
     // Issue 14: joint estimation over >= 10 images at most 1.2x the K-image bound, the
     // reported sigma within 25 % of the spread.
     tally.check(1.2);
+}
+
+/// `k` calibration poses spread over the workspace (the first at the origin).
+fn spread_poses(k: usize) -> Vec<PlanarPose> {
+    (0..k)
+        .map(|i| {
+            if i == 0 {
+                return PlanarPose::new(0.0, 0.0, 0.0).unwrap();
+            }
+            let t = i as f64;
+            let angle = 2.4 * t;
+            let r = 70.0 * (t / k as f64).sqrt();
+            PlanarPose::new(r * angle.cos(), 0.85 * r * angle.sin(), 1.9 * t).unwrap()
+        })
+        .collect()
+}
+
+/// Calibration from `k` images at known poses (`calibrate_views`), then each measurement
+/// image on its own (`measure`), against the bound of that design: the `k` calibration
+/// images and the one measurement image, homography and pose unknown.
+fn k_image_calibration(k: usize, trials: usize, seed: u64) -> ([f64; 3], [f64; 3]) {
+    let h = image_from_ff(20.0, 0.4);
+    let cals = spread_poses(k);
+    let poses: Vec<PlanarPose> = [(-50.0, 40.0, 2.0), (35.0, -45.0, -1.2), (60.0, 30.0, 0.5)]
+        .iter()
+        .map(|&(a, b, phi)| PlanarPose::new(a, b, phi).unwrap())
+        .collect();
+    let sigma = (NOISE * NOISE + 1.0 / 12.0).sqrt();
+    let cal_bases: Vec<Vec<f64>> = cals
+        .iter()
+        .map(|p| render(W, H, &h, &discs(p), 10.0, PSF))
+        .collect();
+    let info_cals: Vec<Vec<Matrix2<f64>>> = cals
+        .iter()
+        .map(|p| centre_information(&h, &discs(p), sigma))
+        .collect();
+    let bases: Vec<Vec<f64>> = poses
+        .iter()
+        .map(|p| render(W, H, &h, &discs(p), 10.0, PSF))
+        .collect();
+    let bounds: Vec<[f64; 3]> = poses
+        .iter()
+        .map(|p| {
+            let info = centre_information(&h, &discs(p), sigma);
+            pose_bounds(&h, &cals, std::slice::from_ref(p), &info_cals, &[info])[0]
+        })
+        .collect();
+    let one_bounds: Vec<[f64; 3]> = poses
+        .iter()
+        .map(|p| {
+            let info = centre_information(&h, &discs(p), sigma);
+            pose_bounds(
+                &h,
+                &cals[..1],
+                std::slice::from_ref(p),
+                &info_cals[..1],
+                &[info],
+            )[0]
+        })
+        .collect();
+    let detector = Detector::new(DetectorConfig::default()).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut tally = Tally::default();
+    for _ in 0..trials {
+        let spots: Vec<_> = cal_bases
+            .iter()
+            .map(|b| detector.detect(&noisy(b, &mut rng)).unwrap())
+            .collect();
+        let views: Vec<CalibrationView<'_>> = spots
+            .iter()
+            .zip(&cals)
+            .map(|(s, &pose)| CalibrationView { spots: s, pose })
+            .collect();
+        let cal = calibrate_views(&views, &layout(), &CalibrationConfig::default()).unwrap();
+        assert_eq!(cal.views.len(), k);
+        for ((pose, base), bound) in poses.iter().zip(&bases).zip(&bounds) {
+            let m = measure(
+                &detector.detect(&noisy(base, &mut rng)).unwrap(),
+                &cal,
+                0.01,
+            )
+            .unwrap();
+            tally.add(&m, pose, bound);
+        }
+    }
+    let (ratio, reported) = tally.ratios();
+    let rms = |b: &[[f64; 3]], i: usize| {
+        (b.iter().map(|v| v[i] * v[i]).sum::<f64>() / b.len() as f64).sqrt()
+    };
+    eprintln!(
+        "K = {k} calibration images: bound RMS a/b/phi {:.2} / {:.2} um / {:.1} urad (K = 1: {:.2} / {:.2} um / {:.1} urad); \
+         error / bound {ratio:.3?}; reported / bound {reported:.3?}",
+        rms(&bounds, 0) * 1e3,
+        rms(&bounds, 1) * 1e3,
+        rms(&bounds, 2) * 1e6,
+        rms(&one_bounds, 0) * 1e3,
+        rms(&one_bounds, 1) * 1e3,
+        rms(&one_bounds, 2) * 1e6,
+    );
+    // The same targets as K = 1: the error at most 1.3x the bound of the design, the
+    // reported sigma within 25 % of the spread.
+    tally.check(1.3);
+    (ratio, reported)
+}
+
+#[test]
+fn three_calibration_images_at_the_bound() {
+    k_image_calibration(3, 20, 143);
+}
+
+#[test]
+fn ten_calibration_images_at_the_bound() {
+    k_image_calibration(10, 10, 141_010);
 }

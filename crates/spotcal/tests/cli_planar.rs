@@ -416,3 +416,96 @@ fn joint_measurement_refines_the_calibration() {
     ]));
     assert!((again["poses"][0]["a"].as_f64().unwrap() - truths[0].0).abs() < 0.01);
 }
+
+/// `planar calibrate --poses FILE`: three images at known poses, paths relative to the
+/// poses file; the output keeps every field of the single-image form and adds `views`;
+/// a pose that is wrong by 0.5 mm is refused naming its image.
+#[test]
+fn calibrate_from_several_images_at_known_poses() {
+    let sub = dir().join("several");
+    std::fs::create_dir_all(&sub).unwrap();
+    let poses = [(0.0, 690.0, 0.0), (-25.0, 705.0, 0.8), (30.0, 678.0, -0.6)];
+    let mut entries = Vec::new();
+    for (k, &(a, b, phi)) in poses.iter().enumerate() {
+        let pose = PlanarPose::new(a, b, phi).unwrap();
+        let p = render_plate(&pose, &[], &format!("several/cal-{k}.png"), 40 + k as u64);
+        assert!(p.starts_with(&sub));
+        entries.push((format!("cal-{k}.png"), pose));
+    }
+    let file = sub.join("poses.json");
+    spotcal::io::write_json(&spotcal::io::calibration_images_json(&entries), Some(&file)).unwrap();
+    let out = sub.join("calibration.json");
+    let layout = fixture("layout.json");
+    let run = |file: &Path| {
+        spotcal(&[
+            "planar",
+            "calibrate",
+            "--layout",
+            layout.to_str().unwrap(),
+            "--poses",
+            file.to_str().unwrap(),
+            "--handedness",
+            "mirrored",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+    };
+    let v = json(&run(&file));
+    for field in [
+        "ff_from_image",
+        "layout",
+        "pose",
+        "identified",
+        "rms_mm",
+        "rms_px",
+        "image",
+    ] {
+        assert!(!v[field].is_null(), "missing {field}");
+    }
+    assert_eq!(v["pose"], serde_json::json!([0.0, 690.0, 0.0]));
+    let views = v["views"].as_array().unwrap();
+    assert_eq!(views.len(), 3);
+    for (view, (name, _)) in views.iter().zip(&entries) {
+        assert!(
+            view["image"].as_str().unwrap().ends_with(name.as_str()),
+            "{view}"
+        );
+        assert_eq!(view["identified"].as_array().unwrap().len(), 7);
+        assert!(view["rms_px"].as_f64().unwrap() < 0.05, "{view}");
+    }
+    // The calibration measures a new pose.
+    let truth = PlanarPose::new(-12.5, 701.0, 0.25).unwrap();
+    let img = render_plate(&truth, &[], "several/m.png", 50);
+    let m = json(&spotcal(&[
+        "planar",
+        "measure",
+        "--calibration",
+        out.to_str().unwrap(),
+        img.to_str().unwrap(),
+    ]));
+    let p = &m["poses"][0];
+    assert!((p["a"].as_f64().unwrap() - truth.a).abs() < 0.01, "{p}");
+    assert!((p["b"].as_f64().unwrap() - truth.b).abs() < 0.01, "{p}");
+    // One pose off by 0.5 mm: refused, the line names that image.
+    let mut wrong = entries.clone();
+    wrong[2].1 = PlanarPose::new(30.5, 678.0, -0.6).unwrap();
+    let bad = sub.join("poses-wrong.json");
+    spotcal::io::write_json(&spotcal::io::calibration_images_json(&wrong), Some(&bad)).unwrap();
+    assert_bad_input(&run(&bad), "cal-2.png");
+    let err = String::from_utf8_lossy(&run(&bad).stderr).to_string();
+    assert!(err.contains("is its pose right"), "{err}");
+    // --poses with --pose, or neither: a usage error naming the option.
+    let both = spotcal(&[
+        "planar",
+        "calibrate",
+        "--layout",
+        layout.to_str().unwrap(),
+        "--poses",
+        file.to_str().unwrap(),
+        "--pose",
+        "0,690,0",
+    ]);
+    assert_bad_input(&both, "--pose");
+    let neither = spotcal(&["planar", "calibrate", "--layout", layout.to_str().unwrap()]);
+    assert_bad_input(&neither, "--pose");
+}

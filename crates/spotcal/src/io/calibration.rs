@@ -1,6 +1,7 @@
 //! The planar calibration file (contract, `spotcal planar calibrate` and `spotcal planar
 //! measure`): `ff_from_image`, the layout, the pose, the identified LEDs and the
-//! residuals, plus the method, covariance, contour offset and camera when there are.
+//! residuals, plus the method, covariance, contour offset and camera when there are, and
+//! (written, not read) what each of several calibration images contributed (`views`).
 
 use std::path::Path;
 
@@ -49,6 +50,16 @@ struct CalibrationFile {
     image_from_ff: [[f64; 3]; 3],
     #[serde(skip_deserializing)]
     ambiguous: bool,
+    /// Several calibration images: what each contributed (written, not read).
+    #[serde(skip_deserializing, skip_serializing_if = "Vec::is_empty")]
+    views: Vec<ViewEntry>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct ViewEntry {
+    pose: [f64; 3],
+    identified: Vec<String>,
+    rms_px: f64,
 }
 
 fn method_name(m: CalibrationMethod) -> &'static str {
@@ -79,6 +90,18 @@ impl CalibrationFile {
             intrinsics: c.camera.as_ref().map(IntrinsicsFile::from_camera),
             image_from_ff: rows(c.ff_from_image.image_from_plane()),
             ambiguous: c.ambiguous,
+            views: if c.views.len() > 1 {
+                c.views
+                    .iter()
+                    .map(|v| ViewEntry {
+                        pose: [v.pose.a, v.pose.b, v.pose.phi],
+                        identified: v.identified.clone(),
+                        rms_px: v.rms_px,
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            },
         }
     }
 

@@ -15,6 +15,7 @@
 //! | `spots` | the `spotcal detect` spot object |
 //! | `layout` | the LED layout file |
 //! | `calibration` | the planar calibration file |
+//! | `calibration_images` | several calibration images at known poses |
 //! | `intrinsics` | camera intrinsics: spotcal JSON, OpenCV FileStorage, ROS `camera_info` |
 //! | `pairs` | the homography pairs file |
 //! | `homography` | the `spotcal homography` output |
@@ -30,6 +31,7 @@ use serde_json::Value;
 use thiserror::Error;
 
 mod calibration;
+mod calibration_images;
 mod handeye;
 mod homography;
 mod image;
@@ -44,6 +46,7 @@ mod rigid;
 mod spots;
 
 pub use calibration::{calibration_json, read_calibration};
+pub use calibration_images::{CalibrationImage, calibration_images_json, read_calibration_images};
 pub use handeye::{handeye_json, handeye_poses_json, read_handeye_poses};
 pub use homography::homography_json;
 pub use image::read_frame;

@@ -7,8 +7,8 @@ use serde_json::json;
 use spotcal::io;
 use spotcal::planar::identify::{Handedness, IdentifyConfig};
 use spotcal::planar::{
-    Calibration, CalibrationConfig, CalibrationMethod, PlanarError, PlanarPose, PoseMeasurement,
-    calibrate, measure, measure_joint,
+    Calibration, CalibrationConfig, CalibrationMethod, CalibrationView, PlanarError, PlanarPose,
+    PoseMeasurement, calibrate_views, measure, measure_joint,
 };
 use spotcal::spots::{Detector, DetectorConfig, Polarity, Spot};
 
@@ -17,7 +17,8 @@ use super::Failure;
 /// Planar pose measurement of the PDTPM with an LED plate (Neumayr et al. 2011).
 #[derive(Subcommand)]
 pub(crate) enum Command {
-    /// Calibrate the camera at the known calibration pose: writes `ff_from_image`.
+    /// Calibrate the camera at the known calibration pose (or several images at known
+    /// poses): writes `ff_from_image`.
     Calibrate(CalibrateArgs),
     /// Measure EE poses (a, b, phi) with a calibration.
     Measure(MeasureArgs),
@@ -70,10 +71,17 @@ pub(crate) struct CalibrateArgs {
     #[arg(long, value_name = "FILE")]
     layout: PathBuf,
     /// Calibration pose of the EE in FF: A,B,PHI (mm, mm, rad).
-    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true, value_name = "A,B,PHI")]
-    pose: [f64; 3],
+    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true, value_name = "A,B,PHI",
+          required_unless_present = "poses", conflicts_with = "poses", requires = "image")]
+    pose: Option<[f64; 3]>,
     /// Image of the LED plate at the calibration pose.
-    image: PathBuf,
+    #[arg(required_unless_present = "poses", conflicts_with = "poses")]
+    image: Option<PathBuf>,
+    /// Several calibration images at known poses: `{"images": [{"image": "cal_1.png",
+    /// "pose": [a, b, phi]}, ...]}`, paths relative to this file. The map is fitted to
+    /// every image's LEDs; an image that does not fit the others is refused.
+    #[arg(long, value_name = "FILE")]
+    poses: Option<PathBuf>,
     /// Spot polarity.
     #[arg(long, value_enum, default_value = "bright")]
     polarity: PolarityArg,
@@ -137,12 +145,25 @@ pub(crate) fn run(cmd: &Command) -> Result<(), Failure> {
 
 fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
     let layout = io::read_layout(&a.layout)?;
-    let pose = PlanarPose::new(a.pose[0], a.pose[1], a.pose[2])
-        .map_err(|e| Failure::Input(format!("--pose: {e}")))?;
-    let frame = io::read_frame(&a.image)?;
-    let spots = detector(a.polarity)?
-        .detect(&frame)
-        .map_err(|e| Failure::Input(format!("{}: {e}", a.image.display())))?;
+    // The images and their poses: one from the command line, or a poses file.
+    let images: Vec<(PathBuf, PlanarPose)> = match (&a.poses, &a.pose, &a.image) {
+        (Some(file), _, _) => io::read_calibration_images(file)?
+            .into_iter()
+            .map(|c| (c.image, c.pose))
+            .collect(),
+        (None, Some(p), Some(image)) => {
+            let pose = PlanarPose::new(p[0], p[1], p[2])
+                .map_err(|e| Failure::Input(format!("--pose: {e}")))?;
+            vec![(image.clone(), pose)]
+        }
+        // clap requires --poses or both --pose and IMAGE.
+        _ => {
+            return Err(Failure::Input(
+                "give --pose A,B,PHI and an IMAGE, or --poses FILE".into(),
+            ));
+        }
+    };
+    let det = detector(a.polarity)?;
     let method = match a.method {
         MethodArg::Contours => CalibrationMethod::Contours,
         MethodArg::CentreMl => CalibrationMethod::CentreMl,
@@ -165,23 +186,54 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
     let mut cfg = CalibrationConfig::default()
         .method(method)
         .identify(identify);
-    if let Some(p) = &a.intrinsics {
-        let camera = io::read_intrinsics(p)?;
-        same_size(&camera, &frame).map_err(|e| {
-            Failure::Input(format!(
-                "--intrinsics {}: {e} ({})",
-                p.display(),
-                a.image.display()
-            ))
-        })?;
-        cfg = cfg.camera(camera);
-    }
-    let cal = calibrate(&spots, &layout, pose, &cfg).map_err(|e| match e {
-        // The contract's refusal: the line says `not identified:` first, then where.
-        PlanarError::Identification { reason } => {
-            Failure::Input(format!("not identified: {}: {reason}", a.image.display()))
+    let camera = a
+        .intrinsics
+        .as_ref()
+        .map(|p| io::read_intrinsics(p).map(|c| (p, c)))
+        .transpose()?;
+    let mut spots: Vec<Vec<Spot>> = Vec::with_capacity(images.len());
+    for (path, _) in &images {
+        let frame = io::read_frame(path)?;
+        if let Some((p, c)) = &camera {
+            same_size(c, &frame).map_err(|e| {
+                Failure::Input(format!(
+                    "--intrinsics {}: {e} ({})",
+                    p.display(),
+                    path.display()
+                ))
+            })?;
         }
-        e => Failure::Input(format!("{}: {e}", a.image.display())),
+        spots.push(
+            det.detect(&frame)
+                .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?,
+        );
+    }
+    if let Some((_, c)) = camera {
+        cfg = cfg.camera(c);
+    }
+    let views: Vec<CalibrationView<'_>> = spots
+        .iter()
+        .zip(&images)
+        .map(|(s, (_, pose))| CalibrationView {
+            spots: s,
+            pose: *pose,
+        })
+        .collect();
+    let cal = calibrate_views(&views, &layout, &cfg).map_err(|e| {
+        // Which image: the single one, or the one the error names.
+        let (path, e) = match e {
+            PlanarError::InView { view, source } => {
+                (&images[view.min(images.len() - 1)].0, *source)
+            }
+            e => (&images[0].0, e),
+        };
+        match e {
+            // The contract's refusal: the line says `not identified:` first, then where.
+            PlanarError::Identification { reason } => {
+                Failure::Input(format!("not identified: {}: {reason}", path.display()))
+            }
+            e => Failure::Input(format!("{}: {e}", path.display())),
+        }
     })?;
     if !layout.symmetries().is_empty() {
         eprintln!(
@@ -190,8 +242,16 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
     }
     let mut out = io::calibration_json(&cal);
     if let Some(obj) = out.as_object_mut() {
-        obj.insert("image".into(), json!(a.image.display().to_string()));
-        obj.insert("spots".into(), json!(spots.len()));
+        obj.insert("image".into(), json!(images[0].0.display().to_string()));
+        obj.insert("spots".into(), json!(spots[0].len()));
+        if let Some(serde_json::Value::Array(views)) = obj.get_mut("views") {
+            for ((v, (path, _)), s) in views.iter_mut().zip(&images).zip(&spots) {
+                if let Some(v) = v.as_object_mut() {
+                    v.insert("image".into(), json!(path.display().to_string()));
+                    v.insert("spots".into(), json!(s.len()));
+                }
+            }
+        }
     }
     if let Some(p) = &a.output {
         io::write_json(&out, Some(p))?;
