@@ -17,7 +17,43 @@ use spotcal_testkit::exact_render::{PlaneDisc, render};
 
 use spotcal_testkit::planar::small_leds::{H, RADIUS, W, image_from_ff, layout};
 
-fn shoot(layout: &LedLayout, pose: &PlanarPose) -> Vec<Spot> {
+/// Which renderer makes the images.
+#[derive(Clone, Copy)]
+enum Renderer {
+    /// `spotcal_testkit::exact_render`.
+    Exact,
+    /// The project's `spotcal-render` (plane discs integrated row by row).
+    Project,
+}
+
+fn shoot_with(renderer: Renderer, layout: &LedLayout, pose: &PlanarPose) -> Vec<Spot> {
+    let h = image_from_ff(20.0, 0.4);
+    let ideal = match renderer {
+        Renderer::Exact => return shoot_exact(layout, pose),
+        Renderer::Project => {
+            let mut scene = spotcal_render::SpotScene::new(W as u32, H as u32)
+                .image_from_plane(h)
+                .background(10.0)
+                .blur_sigma(0.9)
+                .noise_sigma(0.0);
+            for p in layout.positions() {
+                scene = scene.plane_disc(spotcal_render::PlaneDisc {
+                    centre: pose.apply(&p),
+                    radius: RADIUS,
+                    amplitude: 200.0,
+                });
+            }
+            spotcal_render::render_ideal(&scene).unwrap()
+        }
+    };
+    let px: Vec<u16> = ideal.iter().map(|v| (v * 257.0).round() as u16).collect();
+    Detector::new(DetectorConfig::default())
+        .unwrap()
+        .detect(&Frame::gray16(W, H, px).unwrap())
+        .unwrap()
+}
+
+fn shoot_exact(layout: &LedLayout, pose: &PlanarPose) -> Vec<Spot> {
     let discs: Vec<PlaneDisc> = layout
         .positions()
         .iter()
@@ -51,6 +87,19 @@ fn errors(cal: &Calibration, images: &[(PlanarPose, Vec<Spot>)]) -> [f64; 3] {
 
 #[test]
 fn default_method_has_no_deterministic_error_on_exact_renders() {
+    deterministic_error(Renderer::Exact, "exact renders");
+}
+
+/// The same on the project's own renderer, which integrates the blurred discs by another
+/// method (its pixels agree with the exact renderer's to 1e-5 DN and better:
+/// `spotcal-testkit`'s `renderers_agree`).
+#[test]
+fn default_method_has_no_deterministic_error_on_the_project_renders() {
+    deterministic_error(Renderer::Project, "spotcal-render");
+}
+
+fn deterministic_error(renderer: Renderer, name: &str) {
+    let shoot = |layout: &LedLayout, pose: &PlanarPose| shoot_with(renderer, layout, pose);
     let layout = layout();
     let cal_pose = PlanarPose::new(0.0, 0.0, 0.0).unwrap();
     let cal_spots = shoot(&layout, &cal_pose);
@@ -73,7 +122,7 @@ fn default_method_has_no_deterministic_error_on_exact_renders() {
     .unwrap();
     let [ca, cb, cphi] = errors(&contours, &images);
     eprintln!(
-        "exact renders, noise-free: default (centre-ml) a {:.3} um, b {:.3} um, phi {:.2} urad; \
+        "{name}, noise-free: default (centre-ml) a {:.3} um, b {:.3} um, phi {:.2} urad; \
          contours a {:.3} um, b {:.3} um, phi {:.2} urad",
         a * 1e3,
         b * 1e3,

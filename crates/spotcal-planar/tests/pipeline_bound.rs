@@ -197,8 +197,41 @@ impl Tally {
     }
 }
 
+/// The noise-free image of `discs`: by the exact renderer, or by the project's own
+/// (`spotcal-render`, a different method for the same integral).
+fn base(project: bool, h: &Matrix3<f64>, discs: &[PlaneDisc]) -> Vec<f64> {
+    if !project {
+        return render(W, H, h, discs, 10.0, PSF);
+    }
+    let mut scene = spotcal_render::SpotScene::new(W as u32, H as u32)
+        .image_from_plane(*h)
+        .background(10.0)
+        .blur_sigma(PSF)
+        .noise_sigma(0.0)
+        .max_value(1e9);
+    for d in discs {
+        scene = scene.plane_disc(spotcal_render::PlaneDisc {
+            centre: d.centre,
+            radius: d.radius,
+            amplitude: d.amplitude,
+        });
+    }
+    spotcal_render::render_ideal(&scene).unwrap()
+}
+
 #[test]
 fn default_method_at_the_pipeline_bound() {
+    per_image_bound(false, 14);
+}
+
+/// The same Monte Carlo on images of the project's renderer (the bound is the model's,
+/// whichever renderer draws it).
+#[test]
+fn default_method_at_the_pipeline_bound_on_the_project_renders() {
+    per_image_bound(true, 1414);
+}
+
+fn per_image_bound(project: bool, seed: u64) {
     let h = image_from_ff(20.0, 0.4);
     let cal_pose = PlanarPose::new(0.0, 0.0, 0.0).unwrap();
     let poses: Vec<PlanarPose> = [(-50.0, 40.0, 2.0), (35.0, -45.0, -1.2), (60.0, 30.0, 0.5)]
@@ -206,12 +239,9 @@ fn default_method_at_the_pipeline_bound() {
         .map(|&(a, b, phi)| PlanarPose::new(a, b, phi).unwrap())
         .collect();
     let sigma = (NOISE * NOISE + 1.0 / 12.0).sqrt();
-    let cal_base = render(W, H, &h, &discs(&cal_pose), 10.0, PSF);
+    let cal_base = base(project, &h, &discs(&cal_pose));
     let info_cal = centre_information(&h, &discs(&cal_pose), sigma);
-    let bases: Vec<Vec<f64>> = poses
-        .iter()
-        .map(|p| render(W, H, &h, &discs(p), 10.0, PSF))
-        .collect();
+    let bases: Vec<Vec<f64>> = poses.iter().map(|p| base(project, &h, &discs(p))).collect();
     let bounds: Vec<[f64; 3]> = poses
         .iter()
         .map(|p| {
@@ -227,7 +257,7 @@ fn default_method_at_the_pipeline_bound() {
         .collect();
     let per_spot = (info_cal[0].try_inverse().unwrap()[(0, 0)]).sqrt();
     let detector = Detector::new(DetectorConfig::default()).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(14);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let trials = 40;
     let mut tally = Tally::default();
     for _ in 0..trials {
@@ -245,8 +275,9 @@ fn default_method_at_the_pipeline_bound() {
     }
     let (ratio, reported) = tally.ratios();
     eprintln!(
-        "pipeline bound (K = 1, exact renders, {NOISE} DN): spot centre bound {per_spot:.4} px; \
+        "pipeline bound (K = 1, {} renders, {NOISE} DN): spot centre bound {per_spot:.4} px; \
          pose bounds a/b/phi {:?}; error / bound {ratio:.3?}; reported / bound {reported:.3?}",
+        if project { "spotcal-render" } else { "exact" },
         bounds
             .iter()
             .map(|b| [b[0] * 1e3, b[1] * 1e3, b[2] * 1e6])
@@ -263,6 +294,16 @@ fn default_method_at_the_pipeline_bound() {
 /// per-image one.
 #[test]
 fn joint_measurement_at_the_k_image_bound() {
+    joint_bound(false, 1410);
+}
+
+/// The same on images of the project's renderer.
+#[test]
+fn joint_measurement_at_the_k_image_bound_on_the_project_renders() {
+    joint_bound(true, 141_014);
+}
+
+fn joint_bound(project: bool, seed: u64) {
     let h = image_from_ff(20.0, 0.4);
     let cal_pose = PlanarPose::new(0.0, 0.0, 0.0).unwrap();
     let poses: Vec<PlanarPose> = (0..10)
@@ -273,12 +314,9 @@ fn joint_measurement_at_the_k_image_bound() {
         })
         .collect();
     let sigma = (NOISE * NOISE + 1.0 / 12.0).sqrt();
-    let cal_base = render(W, H, &h, &discs(&cal_pose), 10.0, PSF);
+    let cal_base = base(project, &h, &discs(&cal_pose));
     let info_cal = centre_information(&h, &discs(&cal_pose), sigma);
-    let bases: Vec<Vec<f64>> = poses
-        .iter()
-        .map(|p| render(W, H, &h, &discs(p), 10.0, PSF))
-        .collect();
+    let bases: Vec<Vec<f64>> = poses.iter().map(|p| base(project, &h, &discs(p))).collect();
     let infos: Vec<Vec<Matrix2<f64>>> = poses
         .iter()
         .map(|p| centre_information(&h, &discs(p), sigma))
@@ -299,7 +337,7 @@ fn joint_measurement_at_the_k_image_bound() {
         })
         .collect();
     let detector = Detector::new(DetectorConfig::default()).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1410);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let trials = 20;
     let mut tally = Tally::default();
     for _ in 0..trials {
@@ -320,9 +358,10 @@ fn joint_measurement_at_the_k_image_bound() {
         (b.iter().map(|v| v[k] * v[k]).sum::<f64>() / b.len() as f64).sqrt()
     };
     eprintln!(
-        "joint over {} images: bound RMS a/b/phi {:.2} / {:.2} um / {:.1} urad (per image {:.2} / {:.2} um / {:.1} urad); \
+        "joint over {} images ({} renders): bound RMS a/b/phi {:.2} / {:.2} um / {:.1} urad (per image {:.2} / {:.2} um / {:.1} urad); \
          error / bound {ratio:.3?}; reported / bound {reported:.3?}",
         poses.len(),
+        if project { "spotcal-render" } else { "exact" },
         rms(&joint_bounds, 0) * 1e3,
         rms(&joint_bounds, 1) * 1e3,
         rms(&joint_bounds, 2) * 1e6,

@@ -1,9 +1,8 @@
-//! Plane discs seen through a distorting lens: every sample point of the distorted image
-//! is undistorted before it is mapped to the plane.
+//! Plane discs seen through a distorting lens: the bounds of the distorted image (the
+//! image itself is integrated over the ideal ellipse, `conic_blur`).
 
 use nalgebra::{Point2, Vector3};
 
-use crate::pixel_box::PixelBox;
 use crate::plane::PlaneMap;
 use crate::scene::PlaneDisc;
 
@@ -40,47 +39,6 @@ pub(crate) fn distorted_bounds(
     (x_lo, x_hi, y_lo, y_hi)
 }
 
-/// Coverage of a plane disc seen through a distorting lens: every sample point of every
-/// pixel of `bbox` is undistorted, mapped to the plane and tested (no shortcuts: the
-/// pixel preimages are no longer the homography's convex quadrilaterals). A sample whose
-/// undistortion fails counts as outside.
-pub(crate) fn lens_disc_coverage(
-    map: &PlaneMap,
-    disc: &PlaneDisc,
-    cam: &spotcal_geometry::camera::Camera,
-    bbox: &PixelBox,
-    supersample: usize,
-    out: &mut Vec<f64>,
-) {
-    out.clear();
-    out.resize(bbox.width * bbox.height, 0.0);
-    let inv = &map.plane_from_image;
-    let r2 = disc.radius * disc.radius;
-    let inv_n = 1.0 / supersample as f64;
-    for row in 0..bbox.height {
-        for col in 0..bbox.width {
-            let (i, j) = ((bbox.x0 + col) as f64, (bbox.y0 + row) as f64);
-            let mut inside = 0usize;
-            for sj in 0..supersample {
-                let v = j - 0.5 + (sj as f64 + 0.5) * inv_n;
-                for si in 0..supersample {
-                    let u = i - 0.5 + (si as f64 + 0.5) * inv_n;
-                    let Ok(ideal) = cam.undistort_pixel(&Point2::new(u, v)) else {
-                        continue;
-                    };
-                    let q = inv * Vector3::new(ideal.x, ideal.y, 1.0);
-                    let dx = q.x - disc.centre.x * q.z;
-                    let dy = q.y - disc.centre.y * q.z;
-                    if dx * dx + dy * dy < r2 * q.z * q.z {
-                        inside += 1;
-                    }
-                }
-            }
-            out[row * bbox.width + col] = inside as f64 * inv_n * inv_n;
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
@@ -114,7 +72,8 @@ mod tests {
             .zip(&none)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        assert!(diff < 1e-9, "{diff}");
+        // Two quadratures of one integral (closed-form chords; Gauss-Legendre along them).
+        assert!(diff < 1e-4, "{diff}");
         let barrel = Distortion::from_opencv(&[-0.3, 0.0, 0.0, 0.0]).unwrap();
         let bent = render_ideal(&scene(Some(Camera::new(k, barrel)))).unwrap();
         // Barrel distortion pulls the disc towards the principal point; flux is kept to

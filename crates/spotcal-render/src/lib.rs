@@ -9,28 +9,39 @@
 //! For a [`SpotScene`] the expected value of pixel `(i, j)` is
 //!
 //! ```text
-//! ideal(i, j) = background + [ G_sigma * sum_k amplitude_k * coverage_k ](i, j)
+//! ideal(i, j) = background + sum_k amplitude_k * integral over spot k of K(i - x) K(j - y) dx dy
 //! ```
 //!
-//! 1. **Coverage.** `coverage_k(i, j)` is the fraction of the pixel square covered by spot
-//!    `k` (pixel area 1). For a [`Disc`] given in image coordinates it is computed
-//!    analytically (area of a circle intersected with a rectangle, closed form with
-//!    `asin`), exact to a few ulps of the pixel area and a continuously differentiable
-//!    function of the centre and the radius, so central differences of [`render_ideal`]
-//!    with steps of about `1e-4` px are accurate. (Like the true area, it is only C¹
-//!    where the circle is tangent to a pixel edge: within ~`1e-3` px of such a tangency
-//!    the finite-difference error grows like the square root of the step.) For a
-//!    [`PlaneDisc`] (a disc on a metric plane seen through
-//!    the homography [`SpotScene::image_from_plane`]) it is the fraction of a
-//!    `supersample x supersample` grid of sample points, placed at the centres of the
-//!    sub-pixels, whose preimage on the plane lies inside the circle; pixels that are
-//!    provably fully inside or fully outside the disc get exactly 1 or 0.
-//! 2. **Point-spread function.** The coverage image (without the background) is blurred
-//!    by a separable Gaussian of standard deviation [`SpotScene::blur_sigma`]. The
-//!    discrete kernel has half-width `ceil(4 sigma)` and its taps are the integrals of the
-//!    Gaussian over each pixel (differences of `erf`), normalised to sum to 1. The border
-//!    is zero-padded: light blurred past the edge of the sensor is lost, and only the part
-//!    of a disc that lies on the sensor is blurred. `blur_sigma = 0` disables the blur.
+//! with `K(t) = Phi((t + 1/2) / sigma) - Phi((t - 1/2) / sigma)` the Gaussian PSF of
+//! standard deviation [`SpotScene::blur_sigma`] integrated over a pixel's box. How the
+//! integral is taken depends on the spot:
+//!
+//! 1. **Plane discs** ([`PlaneDisc`], a disc on a metric plane seen through the
+//!    homography [`SpotScene::image_from_plane`]): the image is an ellipse, integrated
+//!    row by row between its horizontal tangents with `v = mid + h sin(theta)` (which
+//!    makes the integrand smooth), [`SpotScene::supersample`] rows per pixel of height;
+//!    each row's chord is exact and its integral of `K` closed-form. Through a distorting
+//!    [`SpotScene::lens`] the integral is taken over the ideal ellipse with the
+//!    distortion's Jacobian, each chord by 4-point Gauss-Legendre on segments no
+//!    longer than `sigma` or `16 / supersample` px. Both agree with the exact renderer of `spotcal-testkit` (a
+//!    different method: the PSF by chord integrals in the ellipse's axes, the pixel by
+//!    Gauss-Legendre) to 1e-5 DN or better of a 200 DN disc (PSF 0.5-1.6 px, tilt
+//!    5-45 degrees, with and without an undistorting lens), and the detector's centres on either renderer's images agree to
+//!    1e-4 px. Light from parts of a disc off the sensor is included.
+//! 2. **Image discs** ([`Disc`], a circle in pixel coordinates): the covered fraction of
+//!    each pixel is computed analytically (area of a circle intersected with a
+//!    rectangle, closed form with `asin`), exact to a few ulps and a continuously
+//!    differentiable function of the centre and the radius, so central differences of
+//!    [`render_ideal`] with steps of about `1e-4` px are accurate (within ~`1e-3` px of
+//!    a tangency of the circle to a pixel edge the finite-difference error grows like
+//!    the square root of the step). The coverage image is then blurred by a separable
+//!    discrete kernel whose taps are `K` at whole-pixel offsets (half-width
+//!    `ceil(4 sigma)`, normalised to sum to 1; the border zero-padded, so only the part
+//!    of the disc on the sensor is blurred). That is `K` applied to the disc averaged
+//!    over whole pixels: one more pixel box than the model above (variance `1/12` px^2
+//!    more blur), which keeps a circle's centre but not its profile; it is kept because
+//!    the spot-level tests and Cramér-Rao bounds are defined on it. `blur_sigma = 0`
+//!    disables the blur.
 //! 3. **Background.** A constant [`SpotScene::background`] (DN) is added to every pixel.
 //! 4. **Read noise** ([`render()`] only). Independent Gaussian noise of standard deviation
 //!    [`SpotScene::noise_sigma`] (DN), drawn from the caller's random number generator,
@@ -53,6 +64,7 @@
 //!   matter.
 
 mod blur;
+mod conic_blur;
 mod convert;
 mod coverage;
 mod erf;

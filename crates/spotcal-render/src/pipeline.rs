@@ -2,15 +2,16 @@
 //! the background ([`render_ideal`]); read noise, quantisation and saturation on top
 //! ([`render`]).
 
+use nalgebra::Point2;
 use rand::{Rng, RngExt};
 use rand_distr::Normal;
 
 use crate::blur::{accumulate, gaussian_kernel};
+use crate::conic_blur::{accumulate_plane_conic, accumulate_plane_conic_lens};
 use crate::coverage::disc_coverage;
 use crate::error::{RenderError, invalid};
-use crate::lens::{distorted_bounds, lens_disc_coverage};
+use crate::lens::distorted_bounds;
 use crate::pixel_box::PixelBox;
-use crate::plane::plane_disc_coverage;
 use crate::scene::{SpotScene, validate};
 
 /// The noise-free, unquantised expected image of `scene`: row-major, `width * height`
@@ -67,42 +68,66 @@ pub fn render_ideal(scene: &SpotScene) -> Result<Vec<f64>, RenderError> {
     }
 
     if let Some(map) = &plane_map {
+        // Plane discs: the blurred ellipse integrated row by row (`conic_blur`), light
+        // from parts of a disc off the sensor included.
+        let reach = 4.0 * scene.blur_sigma + 2.0;
+        let on_sensor = |x_lo: f64, x_hi: f64, y_lo: f64, y_hi: f64| {
+            x_hi + reach >= -0.5
+                && x_lo - reach <= width as f64 - 0.5
+                && y_hi + reach >= -0.5
+                && y_lo - reach <= height as f64 - 0.5
+        };
         for (index, disc) in scene.plane_discs.iter().enumerate() {
             if disc.radius == 0.0 || disc.amplitude == 0.0 {
                 continue;
             }
-            let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = map.disc_image_bounds(disc, index)?;
-            if let Some(cam) = &scene.lens {
-                // The distorted outline: 64 points of the ideal one, distorted; 2 px of
-                // margin for the curvature between them.
-                (x_lo, x_hi, y_lo, y_hi) = distorted_bounds(map, disc, cam);
-                (x_lo, x_hi, y_lo, y_hi) = (x_lo - 1.0, x_hi + 1.0, y_lo - 1.0, y_hi + 1.0);
-            }
-            let Some(bbox) = PixelBox::covering(
-                x_lo - 1.0,
-                x_hi + 1.0,
-                y_lo - 1.0,
-                y_hi + 1.0,
-                scene.width,
-                scene.height,
-            ) else {
-                continue;
-            };
+            let (x_lo, x_hi, y_lo, y_hi) = map.disc_image_bounds(disc, index)?;
             match &scene.lens {
-                None => plane_disc_coverage(map, disc, &bbox, scene.supersample, true, &mut local),
+                None => {
+                    if !on_sensor(x_lo, x_hi, y_lo, y_hi) {
+                        continue;
+                    }
+                    accumulate_plane_conic(
+                        &map.plane_from_image,
+                        &disc.centre,
+                        disc.radius,
+                        (y_lo, y_hi),
+                        scene.supersample,
+                        disc.amplitude,
+                        scene.blur_sigma,
+                        &mut image,
+                        width,
+                        height,
+                    );
+                }
                 Some(cam) => {
-                    lens_disc_coverage(map, disc, cam, &bbox, scene.supersample, &mut local)
+                    let (dx_lo, dx_hi, dy_lo, dy_hi) = distorted_bounds(map, disc, cam);
+                    // 2 px of margin for the outline's curvature between its 64 points.
+                    if !on_sensor(dx_lo - 2.0, dx_hi + 2.0, dy_lo - 2.0, dy_hi + 2.0) {
+                        continue;
+                    }
+                    let distort = |u: f64, v: f64| {
+                        let x = cam.intrinsics.normalized_from_pixel(&Point2::new(u, v));
+                        let p = cam
+                            .intrinsics
+                            .pixel_from_normalized(&cam.distortion.distort(&x));
+                        (p.x.is_finite() && p.y.is_finite()).then_some(p)
+                    };
+                    accumulate_plane_conic_lens(
+                        &map.plane_from_image,
+                        &disc.centre,
+                        disc.radius,
+                        (y_lo, y_hi),
+                        scene.supersample,
+                        disc.amplitude,
+                        scene.blur_sigma,
+                        distort,
+                        &mut image,
+                        width,
+                        height,
+                    );
                 }
             }
-            accumulate(
-                &local,
-                &bbox,
-                disc.amplitude,
-                kernel,
-                &mut image,
-                width,
-                height,
-            );
         }
     }
 

@@ -1,11 +1,9 @@
-//! Discs on a metric plane seen through a homography: the exact image bounds from the
-//! dual conic, and coverage by supersampling the pixels that are not provably inside or
-//! outside.
+//! Discs on a metric plane seen through a homography: the validated map and the exact
+//! image bounds from the dual conic.
 
-use nalgebra::{Matrix3, Point2, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 use crate::error::RenderError;
-use crate::pixel_box::PixelBox;
 use crate::scene::PlaneDisc;
 
 /// A validated homography with its inverse.
@@ -73,113 +71,5 @@ impl PlaneMap {
         let (x_lo, x_hi) = tangents(0);
         let (y_lo, y_hi) = tangents(1);
         Ok((x_lo, x_hi, y_lo, y_hi))
-    }
-}
-
-/// Homogeneous plane point of a pixel position and its squared distance from `centre`
-/// (`inf` if the point is at infinity).
-fn preimage(inv: &Matrix3<f64>, u: f64, v: f64, centre: &Point2<f64>) -> (Vector3<f64>, f64) {
-    let q = inv * Vector3::new(u, v, 1.0);
-    let dx = q.x - centre.x * q.z;
-    let dy = q.y - centre.y * q.z;
-    let d2 = if q.z != 0.0 {
-        (dx * dx + dy * dy) / (q.z * q.z)
-    } else {
-        f64::INFINITY
-    };
-    (q, d2)
-}
-
-/// Fills `out` with the covered fraction of each pixel of `bbox` by the image of a plane
-/// disc (row-major). With `classify`, pixels provably inside or outside skip sampling.
-pub(crate) fn plane_disc_coverage(
-    map: &PlaneMap,
-    disc: &PlaneDisc,
-    bbox: &PixelBox,
-    supersample: usize,
-    classify: bool,
-    out: &mut Vec<f64>,
-) {
-    out.clear();
-    out.resize(bbox.width * bbox.height, 0.0);
-    let inv = &map.plane_from_image;
-    let centre = &disc.centre;
-    let r = disc.radius;
-    let r2 = r * r;
-
-    // Preimages of the pixel corners, two rows at a time:
-    // (plane point, squared distance from the centre, w > 0).
-    let corner_row = |cj: usize, row: &mut Vec<(Point2<f64>, f64, bool)>| {
-        row.clear();
-        let v = (bbox.y0 + cj) as f64 - 0.5;
-        for ci in 0..=bbox.width {
-            let u = (bbox.x0 + ci) as f64 - 0.5;
-            let (q, d2) = preimage(inv, u, v, centre);
-            let point = if q.z != 0.0 {
-                Point2::new(q.x / q.z, q.y / q.z)
-            } else {
-                Point2::new(f64::INFINITY, f64::INFINITY)
-            };
-            row.push((point, d2, q.z > 0.0));
-        }
-    };
-    let mut upper = Vec::with_capacity(bbox.width + 1);
-    let mut lower = Vec::with_capacity(bbox.width + 1);
-    corner_row(0, &mut lower);
-
-    let n = supersample as f64;
-    let inv_n = 1.0 / n;
-    let samples = inv_n * inv_n;
-    for row in 0..bbox.height {
-        std::mem::swap(&mut upper, &mut lower);
-        corner_row(row + 1, &mut lower);
-        for col in 0..bbox.width {
-            let quad = [upper[col], upper[col + 1], lower[col], lower[col + 1]];
-            if classify {
-                // All corners on one side of the vanishing line: the pixel's preimage is
-                // the convex quadrilateral spanned by the corners' preimages.
-                let one_side = quad.iter().all(|c| c.2 == quad[0].2)
-                    && quad.iter().all(|c| c.0.x.is_finite() && c.0.y.is_finite());
-                if one_side {
-                    if quad.iter().all(|c| c.1 < r2) {
-                        // A convex quadrilateral with its corners in the (convex) disc.
-                        out[row * bbox.width + col] = 1.0;
-                        continue;
-                    }
-                    let mut diameter2: f64 = 0.0;
-                    for a in 0..4 {
-                        for b in a + 1..4 {
-                            diameter2 = diameter2.max((quad[a].0 - quad[b].0).norm_squared());
-                        }
-                    }
-                    let nearest = quad
-                        .iter()
-                        .map(|c| c.1)
-                        .fold(f64::INFINITY, f64::min)
-                        .sqrt();
-                    if nearest > r + diameter2.sqrt() {
-                        // Every point of the quadrilateral is within its diameter of
-                        // each corner, so farther than r from the centre.
-                        continue;
-                    }
-                }
-            }
-            let i = (bbox.x0 + col) as f64;
-            let j = (bbox.y0 + row) as f64;
-            let mut inside = 0usize;
-            for sj in 0..supersample {
-                let v = j - 0.5 + (sj as f64 + 0.5) * inv_n;
-                for si in 0..supersample {
-                    let u = i - 0.5 + (si as f64 + 0.5) * inv_n;
-                    let q = inv * Vector3::new(u, v, 1.0);
-                    let dx = q.x - centre.x * q.z;
-                    let dy = q.y - centre.y * q.z;
-                    if dx * dx + dy * dy < r2 * q.z * q.z {
-                        inside += 1;
-                    }
-                }
-            }
-            out[row * bbox.width + col] = inside as f64 * samples;
-        }
     }
 }

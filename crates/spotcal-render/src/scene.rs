@@ -9,7 +9,7 @@ use crate::plane::PlaneMap;
 /// Largest number of pixels (`width * height`) a scene may have: 2^26.
 pub const MAX_PIXELS: u64 = 1 << 26;
 
-/// Largest accepted [`SpotScene::supersample`] (sample points per axis and pixel).
+/// Largest accepted [`SpotScene::supersample`] (quadrature rows per pixel).
 pub const MAX_SUPERSAMPLE: usize = 1024;
 
 /// Largest accepted magnitude of a spot's centre coordinates and radius (in the units of
@@ -68,8 +68,10 @@ pub struct SpotScene {
     /// Homography from plane to image coordinates, required when
     /// [`SpotScene::plane_discs`] is not empty. Default `None`.
     pub image_from_plane: Option<Matrix3<f64>>,
-    /// Sample points per axis for the boundary pixels of plane discs
-    /// (`1..=1024`). Default 16.
+    /// Quadrature density for plane discs (`1..=1024`): rows per pixel of the image
+    /// ellipse's height, and (through a lens) Gauss-Legendre segments of at most
+    /// `16 / supersample` px (and the PSF's sigma) along each row. Default 16 (the pixels' error was measured at
+    /// 1e-8 of the amplitude and less, `spotcal-testkit`'s `renderers_agree` test).
     pub supersample: usize,
     /// Lens distortion for plane discs: `image_from_plane` then maps to the *ideal*
     /// (undistorted) pixels of this camera, and every sample point of the rendered,
@@ -154,7 +156,7 @@ impl SpotScene {
         self
     }
 
-    /// Sets the number of sample points per axis for boundary pixels of plane discs.
+    /// Sets the quadrature density for plane discs (see [`SpotScene::supersample`]).
     #[must_use]
     pub fn supersample(mut self, supersample: usize) -> Self {
         self.supersample = supersample;

@@ -10,8 +10,7 @@ use std::f64::consts::PI;
 
 use crate::blur::gaussian_kernel;
 use crate::coverage::circle_rect_area;
-use crate::pixel_box::PixelBox;
-use crate::plane::{PlaneMap, plane_disc_coverage};
+use crate::plane::PlaneMap;
 use crate::scene::validate;
 use crate::*;
 
@@ -428,7 +427,6 @@ fn plane_disc_under_similarity_matches_image_disc() {
     assert!((sum - PI * 64.0).abs() < 0.02, "{sum}");
     for (g, w) in got.iter().zip(&want) {
         assert!((g - w).abs() < 0.02);
-        assert_eq!(*w == 1.0, *g == 1.0);
     }
     // Neither the sign nor the scale of the homography matters.
     let mut flipped = scene.clone();
@@ -436,8 +434,13 @@ fn plane_disc_under_similarity_matches_image_disc() {
     assert_eq!(render_ideal(&flipped).unwrap(), got);
     flipped.image_from_plane = Some(h * 3e-3);
     let scaled = render_ideal(&flipped).unwrap();
-    let changed = scaled.iter().zip(&got).filter(|(a, b)| a != b).count();
-    assert!(changed <= 2, "{changed}");
+    // Only rounding changes.
+    let worst = scaled
+        .iter()
+        .zip(&got)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-12, "{worst}");
 }
 
 fn shoelace_area(h: &Matrix3<f64>, d: &PlaneDisc, n: usize) -> (f64, Vec<Point2<f64>>) {
@@ -499,33 +502,6 @@ fn perspective_plane_disc_area_and_bounds() {
             let (i, j) = ((idx % 400) as f64, (idx / 400) as f64);
             assert!(i + 0.5 >= x_lo && i - 0.5 <= x_hi && j + 0.5 >= y_lo && j - 0.5 <= y_hi);
         }
-    }
-}
-
-#[test]
-fn plane_fast_path_matches_full_supersampling() {
-    let h = perspective();
-    let map = PlaneMap::new(&h).unwrap();
-    for d in [
-        PlaneDisc {
-            centre: Point2::new(5.0, 3.0),
-            radius: 3.0,
-            amplitude: 1.0,
-        },
-        PlaneDisc {
-            centre: Point2::new(-20.0, 15.0),
-            radius: 0.4,
-            amplitude: 1.0,
-        },
-    ] {
-        let (x_lo, x_hi, y_lo, y_hi) = map.disc_image_bounds(&d, 0).unwrap();
-        let bbox =
-            PixelBox::covering(x_lo - 1.0, x_hi + 1.0, y_lo - 1.0, y_hi + 1.0, 400, 300).unwrap();
-        let (mut fast, mut slow) = (Vec::new(), Vec::new());
-        plane_disc_coverage(&map, &d, &bbox, 16, true, &mut fast);
-        plane_disc_coverage(&map, &d, &bbox, 16, false, &mut slow);
-        assert_eq!(fast, slow);
-        assert!(fast.iter().any(|&v| v > 0.0));
     }
 }
 

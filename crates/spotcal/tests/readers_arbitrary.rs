@@ -22,7 +22,9 @@ const READERS: [(&str, Reader); 9] = [
     ("handeye poses", |p| io::read_handeye_poses(p).is_ok()),
     ("pdtpm geometry", |p| io::read_geometry(p).is_ok()),
     ("pdtpm measurements", |p| io::read_measurements(p).is_ok()),
-    ("calibration images", |p| io::read_calibration_images(p).is_ok()),
+    ("calibration images", |p| {
+        io::read_calibration_images(p).is_ok()
+    }),
 ];
 
 fn scratch(tag: &str) -> PathBuf {
