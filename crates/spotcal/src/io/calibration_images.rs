@@ -13,6 +13,10 @@ use super::{IoError, MAX_MM, bounded, field_err, read_json, to_value};
 /// Largest |phi| of a pose, rad (as the calibration file's).
 const MAX_PHI: f64 = 1.0e3;
 
+/// Most images a file may list: each is read and detected, so a file of a few megabytes
+/// could otherwise ask for hours of work.
+pub const MAX_CALIBRATION_IMAGES: usize = 10_000;
+
 #[derive(Serialize, Deserialize)]
 struct ImagesFile {
     images: Vec<ImageEntry>,
@@ -35,12 +39,22 @@ pub struct CalibrationImage {
     pub pose: PlanarPose,
 }
 
-/// Read a calibration images file: at least one image; relative image paths are taken
-/// relative to the file's directory.
+/// Read a calibration images file: 1 to [`MAX_CALIBRATION_IMAGES`] images; relative image
+/// paths are taken relative to the file's directory.
 pub fn read_calibration_images(path: &Path) -> Result<Vec<CalibrationImage>, IoError> {
     let f: ImagesFile = read_json(path)?;
     if f.images.is_empty() {
         return Err(field_err(path, "images", "lists no image"));
+    }
+    if f.images.len() > MAX_CALIBRATION_IMAGES {
+        return Err(field_err(
+            path,
+            "images",
+            format!(
+                "lists {} images, more than the limit of {MAX_CALIBRATION_IMAGES}",
+                f.images.len()
+            ),
+        ));
     }
     let dir = path.parent().unwrap_or(Path::new(""));
     f.images
@@ -109,6 +123,10 @@ mod tests {
     fn bad_files_name_the_field() {
         for (value, field) in [
             (json!({"images": []}), "images"),
+            (
+                json!({"images": vec![json!({"image": "a.png", "pose": [0, 0, 0]}); MAX_CALIBRATION_IMAGES + 1]}),
+                "more than the limit",
+            ),
             (
                 json!({"images": [{"image": "", "pose": [0, 0, 0]}]}),
                 "images[0].image",

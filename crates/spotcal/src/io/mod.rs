@@ -46,7 +46,9 @@ mod rigid;
 mod spots;
 
 pub use calibration::{calibration_json, read_calibration};
-pub use calibration_images::{CalibrationImage, calibration_images_json, read_calibration_images};
+pub use calibration_images::{
+    CalibrationImage, MAX_CALIBRATION_IMAGES, calibration_images_json, read_calibration_images,
+};
 pub use handeye::{handeye_json, handeye_poses_json, read_handeye_poses};
 pub use homography::homography_json;
 pub use image::read_frame;
