@@ -18,6 +18,8 @@ use plotters::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use spotcal::io;
+
+use crate::Failure;
 use spotcal::kinematics::calibration::{self, Measurement};
 use spotcal::kinematics::{PlanarPose, direct_nearest, inverse, nominal};
 use spotcal::laser::precision::reported_values;
@@ -139,20 +141,21 @@ impl Written {
         self.files.push(p.clone());
         p
     }
-    fn json(&mut self, name: &str, v: &serde_json::Value) -> Result<(), String> {
+    // Writing fails on the output folder (full, read-only): bad input, exit 2.
+    fn json(&mut self, name: &str, v: &serde_json::Value) -> Result<(), Failure> {
         let p = self.record(name);
-        io::write_json(v, Some(&p)).map_err(|e| e.to_string())
+        io::write_json(v, Some(&p)).map_err(|e| Failure::Input(e.to_string()))
     }
-    fn text(&mut self, name: &str, text: &str) -> Result<(), String> {
+    fn text(&mut self, name: &str, text: &str) -> Result<(), Failure> {
         let p = self.record(name);
-        std::fs::write(&p, text).map_err(|e| format!("{}: {e}", p.display()))
+        std::fs::write(&p, text).map_err(|e| Failure::Input(format!("{}: {e}", p.display())))
     }
-    fn image(&mut self, name: &str, px: &[f64], width: u32, height: u32) -> Result<(), String> {
+    fn image(&mut self, name: &str, px: &[f64], width: u32, height: u32) -> Result<(), Failure> {
         let p = self.record(name);
         spotcal::render::to_gray8(px, width, height)
             .map_err(|e| e.to_string())?
             .save(&p)
-            .map_err(|e| format!("{}: {e}", p.display()))
+            .map_err(|e| Failure::Input(format!("{}: {e}", p.display())))
     }
 }
 
@@ -226,8 +229,9 @@ fn laser_rows(truth: &LaserParams, cal: &spotcal::laser::LaserCalibration) -> Ve
 ///
 /// # Errors
 /// A message naming the step that failed.
-pub fn run(config: &DemoConfig, out: &Path) -> Result<DemoReport, String> {
-    std::fs::create_dir_all(out.join("images")).map_err(|e| format!("{}: {e}", out.display()))?;
+pub fn run(config: &DemoConfig, out: &Path) -> Result<DemoReport, Failure> {
+    std::fs::create_dir_all(out.join("images"))
+        .map_err(|e| Failure::Input(format!("{}: {e}", out.display())))?;
     let mut files = Written {
         dir: out.to_path_buf(),
         files: Vec::new(),
@@ -254,12 +258,12 @@ pub fn run(config: &DemoConfig, out: &Path) -> Result<DemoReport, String> {
                  name: Option<String>,
                  files: &mut Written,
                  rng: &mut ChaCha8Rng|
-     -> Result<Vec<spotcal::spots::Spot>, String> {
+     -> Result<Vec<spotcal::spots::Spot>, Failure> {
         let px = cam.render(&layout, pose, &[], 0, rng)?;
         if let Some(n) = name {
             files.image(&format!("images/{n}"), &px, cam.width, cam.height)?;
         }
-        planar_study::detect_rendered(&cam, &px, &detector)
+        Ok(planar_study::detect_rendered(&cam, &px, &detector)?)
     };
     let cal_pose = PlanarPose::new(0.0, 690.0, 0.0).map_err(|e| e.to_string())?;
     let img = |name: &str| config.images.then(|| name.to_string());
@@ -375,7 +379,7 @@ pub fn run(config: &DemoConfig, out: &Path) -> Result<DemoReport, String> {
     files.json("laser_calibration.json", &io::laser_calibration_json(&lc))?;
     // 6. Plots.
     note(config.progress, "6/6 plots");
-    plot(&eb, &ea, &lc, &files.record("demo.svg"))?;
+    plot(&eb, &ea, &lc, &files.record("demo.svg")).map_err(Failure::Input)?;
     Ok(DemoReport {
         camera_rms_px: camera_cal.rms_px,
         pose_measurement: stats(&meas_err),

@@ -5,6 +5,8 @@ mod args;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use spotcal_tools::Failure;
+
 use clap::{Parser, Subcommand};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -108,20 +110,21 @@ struct PdtpmStudyArgs {
     out: PathBuf,
 }
 
-fn study_pdtpm(a: &PdtpmStudyArgs) -> Result<(), String> {
+fn study_pdtpm(a: &PdtpmStudyArgs) -> Result<(), Failure> {
     use spotcal_tools::pdtpm_sim;
     // Each trial picks its poses greedily from 10x as many candidates: the work grows
     // with trials x poses (and more), so bound the product as well as each count.
     if a.trials.saturating_mul(a.poses) > args::PDTPM_WORK {
-        return Err(format!(
+        return Err(Failure::Input(format!(
             "--trials: {} trials x {} poses is more than {}: fewer trials or poses",
             a.trials,
             a.poses,
             args::PDTPM_WORK
-        ));
+        )));
     }
+    make_dir(&a.out)?;
     let rows = pdtpm_sim::run(a.seed, a.trials, a.poses)?;
-    pdtpm_sim::write(&rows, &a.out)?;
+    pdtpm_sim::write(&rows, &a.out).map_err(Failure::Input)?;
     println!(
         "method              selection  held-out DK error (mean of trials): before mean/max mm, rad -> after mean/max mm, rad | cond O1"
     );
@@ -165,7 +168,7 @@ struct DemoArgs {
     out: PathBuf,
 }
 
-fn demo(a: &DemoArgs) -> Result<(), String> {
+fn demo(a: &DemoArgs) -> Result<(), Failure> {
     use spotcal_tools::demo;
     let mut cfg = demo::DemoConfig::default();
     cfg.seed = a.seed;
@@ -219,20 +222,21 @@ struct LaserStudyArgs {
     out: PathBuf,
 }
 
-fn noise_study(cmd: &NoiseStudy) -> Result<(), String> {
+fn noise_study(cmd: &NoiseStudy) -> Result<(), Failure> {
     use spotcal_tools::laser_study::{self, Sweep};
     let NoiseStudy::Laser(a) = cmd;
-    let range = args::noise_range(&a.noise)?;
+    let range = args::noise_range(&a.noise).map_err(Failure::Input)?;
     // One job per (level, trial) is allocated up front: bound the product too. Figure 7
     // has 10 sample counts, never more than the levels' bound.
     let levels = args::noise_levels(range).max(10);
     if levels.saturating_mul(a.trials) > args::LASER_JOBS {
-        return Err(format!(
+        return Err(Failure::Input(format!(
             "--trials: {} trials x {levels} levels is more than {} trials in all",
             a.trials,
             args::LASER_JOBS
-        ));
+        )));
     }
+    make_dir(&a.out)?;
     let mut runs = vec![(
         Sweep::Noise,
         "fig6",
@@ -247,7 +251,7 @@ fn noise_study(cmd: &NoiseStudy) -> Result<(), String> {
     }
     for (sweep, name, values) in runs {
         let rows = laser_study::run(sweep, &values, a.trials, a.seed, true)?;
-        laser_study::write(&rows, sweep, &a.out, name)?;
+        laser_study::write(&rows, sweep, &a.out, name).map_err(Failure::Input)?;
         for r in &rows {
             let crb = r.crb_ratio.map_or(String::new(), |c| {
                 format!("  rms/CRB R {:.3} T {:.3}", c[0], c[1])
@@ -317,10 +321,11 @@ struct StudyArgs {
     out: PathBuf,
 }
 
-fn study_planar(a: &StudyArgs) -> Result<(), String> {
+fn study_planar(a: &StudyArgs) -> Result<(), Failure> {
     use spotcal_tools::planar_study;
+    make_dir(&a.out)?;
     let rows = planar_study::run(a.seed, a.trials)?;
-    planar_study::write(&rows, &a.out)?;
+    planar_study::write(&rows, &a.out).map_err(Failure::Input)?;
     for r in &rows {
         let s = &r.stats;
         println!(
@@ -543,6 +548,12 @@ fn homography_pairs(a: &PairsArgs) -> Result<(), String> {
     Ok(())
 }
 
+/// The output folder, made before any work: a study that cannot write is bad input, found
+/// before minutes of computing.
+fn make_dir(dir: &std::path::Path) -> Result<(), Failure> {
+    std::fs::create_dir_all(dir).map_err(|e| Failure::Input(format!("{}: {e}", dir.display())))
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -568,19 +579,25 @@ fn main() -> ExitCode {
     };
     let result = match &cli.command {
         Command::Demo(a) => demo(a),
-        Command::HomographyPairs(a) => homography_pairs(a),
-        Command::RenderLeds(a) => render_leds(a),
         Command::StudyPlanar(a) => study_planar(a),
         Command::NoiseStudy(c) => noise_study(c),
-        Command::LaserSamples(a) => laser_samples(a),
         Command::StudyPdtpm(a) => study_pdtpm(a),
-        Command::PdtpmMeasurements(a) => pdtpm_measurements(a),
+        // Generators: their failures are the scene's or the output's (bad input).
+        Command::HomographyPairs(a) => homography_pairs(a).map_err(Failure::Input),
+        Command::RenderLeds(a) => render_leds(a).map_err(Failure::Input),
+        Command::LaserSamples(a) => laser_samples(a).map_err(Failure::Input),
+        Command::PdtpmMeasurements(a) => pdtpm_measurements(a).map_err(Failure::Input),
     };
+    // Contract: 2 bad input, 1 a computation that failed for another reason.
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(msg) => {
+        Err(Failure::Input(msg)) => {
             eprintln!("spotcal-tools: {msg}");
             ExitCode::from(2)
+        }
+        Err(Failure::Compute(msg)) => {
+            eprintln!("spotcal-tools: {msg}");
+            ExitCode::from(1)
         }
     }
 }

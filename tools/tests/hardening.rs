@@ -372,3 +372,34 @@ fn scene_options_beyond_range_are_refused() {
         );
     }
 }
+
+/// Exit status by cause (contract: 2 bad input, 1 a computation that failed): a study
+/// whose output folder cannot be made is bad input, whatever it was computing.
+#[test]
+fn an_unwritable_output_is_bad_input() {
+    let file = std::env::temp_dir().join(format!("spotcal-tools-not-a-dir-{}", std::process::id()));
+    std::fs::write(&file, b"x").unwrap();
+    let under = file.join("out");
+    for args in [
+        vec!["study-planar", "--trials", "1", "--out"],
+        vec![
+            "demo",
+            "--poses",
+            "7",
+            "--held-out",
+            "1",
+            "--no-images",
+            "--out",
+        ],
+    ] {
+        let mut args: Vec<&str> = args;
+        args.push(under.to_str().unwrap());
+        let out = tools(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        // Found before any work: the one line is all there is.
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains("spotcal-tools-not-a-dir"), "{err}");
+    }
+    let _ = std::fs::remove_file(&file);
+}
