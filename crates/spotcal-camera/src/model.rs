@@ -1,0 +1,98 @@
+//! The camera model and the bias-free feature: where the centre of a circle's image lies.
+
+use nalgebra::{Isometry3, Matrix2, Matrix3, Point2, Vector2, Vector3};
+use spotcal_geometry::camera::{Camera, Distortion, Intrinsics};
+
+use crate::Result;
+
+/// Which distortion coefficients are estimated (OpenCV's order k1, k2, p1, p2, k3; the
+/// others are held at 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum DistortionModel {
+    /// No distortion.
+    Pinhole,
+    /// k1.
+    K1,
+    /// k1, k2.
+    K1K2,
+    /// k1, k2, p1, p2, k3 (OpenCV's default 5-parameter model).
+    OpenCv5,
+}
+
+impl DistortionModel {
+    /// All models, simplest first.
+    pub const ALL: [DistortionModel; 4] = [Self::Pinhole, Self::K1, Self::K1K2, Self::OpenCv5];
+
+    /// The model's name in files and on the command line.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Pinhole => "pinhole",
+            Self::K1 => "k1",
+            Self::K1K2 => "k1k2",
+            Self::OpenCv5 => "opencv5",
+        }
+    }
+
+    /// Indices into (k1, k2, p1, p2, k3) of the estimated coefficients.
+    pub(crate) fn coefficients(&self) -> &'static [usize] {
+        match self {
+            Self::Pinhole => &[],
+            Self::K1 => &[0],
+            Self::K1K2 => &[0, 1],
+            Self::OpenCv5 => &[0, 1, 2, 3, 4],
+        }
+    }
+}
+
+/// Intrinsic parameters in the bundle's order: fx, fy, cx, cy, then the model's
+/// distortion coefficients.
+pub(crate) const INTRINSIC_BASE: usize = 4;
+
+/// The camera of a parameter vector's intrinsic part.
+pub(crate) fn camera_of(x: &[f64], model: DistortionModel) -> Result<Camera> {
+    let k = Intrinsics::new(x[0], x[1], 0.0, x[2], x[3])?;
+    let mut d = [0.0; 5];
+    for (slot, &i) in model.coefficients().iter().enumerate() {
+        d[i] = x[INTRINSIC_BASE + slot];
+    }
+    Ok(Camera::new(k, Distortion::from_opencv(&d)?))
+}
+
+/// The centre of the image of the circle of radius `r` at `x` (target plane, z = 0) in
+/// normalised ideal coordinates, for the pose `camera_from_target`: the centre of the
+/// conic `G^-T Q G^-1`, `G = [r1 r2 t]`. (The image of the circle's centre is off it by
+/// about `(r / Z)^2 sin(2 tilt) / 2`: the perspective bias of blob centres that OpenCV's
+/// calibration from circle grids carries, issue #7312.) `r = 0`: the point's image.
+pub(crate) fn circle_image_centre(
+    camera_from_target: &Isometry3<f64>,
+    x: &Point2<f64>,
+    r: f64,
+) -> Option<Point2<f64>> {
+    let rot = camera_from_target.rotation.to_rotation_matrix();
+    let m = rot.matrix();
+    let t = camera_from_target.translation.vector;
+    let g = Matrix3::from_columns(&[m.column(0).into_owned(), m.column(1).into_owned(), t]);
+    if r == 0.0 {
+        let p = g * Vector3::new(x.x, x.y, 1.0);
+        return (p.z > 0.0).then(|| Point2::new(p.x / p.z, p.y / p.z));
+    }
+    let q = Matrix3::new(
+        1.0,
+        0.0,
+        -x.x,
+        0.0,
+        1.0,
+        -x.y,
+        -x.x,
+        -x.y,
+        x.x * x.x + x.y * x.y - r * r,
+    );
+    let gi = g.try_inverse()?;
+    let c = gi.transpose() * q * gi;
+    let a = Matrix2::new(c[(0, 0)], c[(0, 1)], c[(1, 0)], c[(1, 1)]);
+    let centre = -(a.try_inverse()? * Vector2::new(c[(0, 2)], c[(1, 2)]));
+    // In front of the camera: the circle's centre maps to positive depth.
+    let depth = (g * Vector3::new(x.x, x.y, 1.0)).z;
+    (depth > 0.0 && centre.iter().all(|v| v.is_finite())).then(|| Point2::from(centre))
+}
