@@ -13,13 +13,28 @@ use crate::model::{DistortionModel, INTRINSIC_BASE, camera_of};
 use crate::target::Target;
 use crate::{CameraError, Result, zhang};
 
-/// Calibration options. Build by value; defaults: [`DistortionModel::K1K2`], the default
-/// [`IdentifyConfig`], 0.05 px for spots without a centre uncertainty.
+/// Which distortion model is fitted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum ModelChoice {
+    /// The model with the lowest leave-one-view-out RMS, a more complex one only when it
+    /// improves on a simpler by [`MODEL_GAIN`] (needs more than [`MIN_VIEWS`] views).
+    Auto,
+    /// This model.
+    Fixed(DistortionModel),
+}
+
+/// Calibration options. Build by value; defaults: [`ModelChoice::Auto`],
+/// cross-validation on, the default [`IdentifyConfig`], 0.05 px for spots without a
+/// centre uncertainty.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub struct CalibrationConfig {
     /// The distortion model.
-    pub model: DistortionModel,
+    pub model: ModelChoice,
+    /// Cross-validate a fixed model too (leave one view out; more than [`MIN_VIEWS`]
+    /// views).
+    pub cross_validate: bool,
     /// How each view's circles are identified (handedness, tolerance).
     pub identify: IdentifyConfig,
     /// Standard deviation of a spot centre without one, px.
@@ -29,7 +44,8 @@ pub struct CalibrationConfig {
 impl Default for CalibrationConfig {
     fn default() -> Self {
         Self {
-            model: DistortionModel::K1K2,
+            model: ModelChoice::Auto,
+            cross_validate: true,
             identify: IdentifyConfig::default(),
             fallback_sigma_px: 0.05,
         }
@@ -37,9 +53,19 @@ impl Default for CalibrationConfig {
 }
 
 impl CalibrationConfig {
-    /// Set the distortion model.
+    /// Fit this distortion model.
     pub fn model(mut self, m: DistortionModel) -> Self {
-        self.model = m;
+        self.model = ModelChoice::Fixed(m);
+        self
+    }
+    /// Choose the model by held-out error.
+    pub fn auto_model(mut self) -> Self {
+        self.model = ModelChoice::Auto;
+        self
+    }
+    /// Cross-validate (or not) a fixed model.
+    pub fn cross_validate(mut self, on: bool) -> Self {
+        self.cross_validate = on;
         self
     }
     /// Set the identification options.
@@ -75,11 +101,40 @@ pub struct CameraCalibration {
     pub model: DistortionModel,
     /// RMS over all used points of the distance between detected and modelled centres, px.
     pub rms_px: f64,
-    /// Covariance of (fx, fy, cx, cy, the model's coefficients), from the fit's
-    /// residuals (`s^2 (J^T J)^-1`, the poses marginalised).
+    /// Covariance of (fx, fy, cx, cy, the model's coefficients): the fit's
+    /// ([`Self::fit_covariance`]) times [`Self::variance_inflation`].
     pub covariance: DMatrix<f64>,
+    /// The fit's covariance, from its residuals (`s^2 (J^T J)^-1`, the poses
+    /// marginalised): right when the centres' errors are independent.
+    pub fit_covariance: DMatrix<f64>,
+    /// The mean ratio over fx, fy, cx, cy of the cross-validation's jackknife variances to
+    /// the fit's, when above 1 (else 1, and 1 without cross-validation): how much more
+    /// the estimates move between subsets of the views than independent errors allow.
+    pub variance_inflation: f64,
     /// Per view, in the order given.
     pub views: Vec<ViewReport>,
+    /// The fitted model's leave-one-view-out cross-validation, when run.
+    pub cross_validation: Option<CrossValidation>,
+    /// With [`ModelChoice::Auto`]: every model's cross-validation, simplest first.
+    pub candidates: Vec<CrossValidation>,
+}
+
+/// Leave-one-view-out cross-validation: each view in turn is left out, the camera fitted
+/// to the others, and the left-out view's pose fitted with that camera; its residuals are
+/// the held-out error (what the calibration predicts for a view it has not seen).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct CrossValidation {
+    /// The model.
+    pub model: DistortionModel,
+    /// RMS over all held-out points, px.
+    pub heldout_rms_px: f64,
+    /// Per used view (in the order of the used views), its held-out RMS, px.
+    pub per_view_rms_px: Vec<f64>,
+    /// Jackknife standard deviations of (fx, fy, cx, cy, coefficients) from the
+    /// leave-one-out estimates: an estimate of the spread that holds whatever the noise
+    /// model (against the reported covariance, which assumes it).
+    pub jackknife_std: Vec<f64>,
 }
 
 impl CameraCalibration {
@@ -150,6 +205,110 @@ pub fn calibrate_points(
     calibrate_identified(&data, target, image_size, config)
 }
 
+/// A fitted model: the parameter vector and the solver's report.
+struct Fit {
+    x: nalgebra::DVector<f64>,
+    report: spotcal_geometry::lsq::Report,
+}
+
+/// Fit `model` to `data` from Zhang's closed form (pinhole first: the closed form knows
+/// no distortion, then the model from there).
+fn fit(
+    data: &[ViewData],
+    target: &Target,
+    centre: (f64, f64),
+    scale: f64,
+    model: DistortionModel,
+) -> Result<Fit> {
+    let homographies: Vec<nalgebra::Matrix3<f64>> = data
+        .iter()
+        .map(|d| {
+            let plane: Vec<Point2<f64>> = d.indices.iter().map(|&i| target.points[i]).collect();
+            harker(&d.pixels, &plane).map(|hm| *hm.image_from_plane())
+        })
+        .collect::<std::result::Result<_, _>>()?;
+    let k0 = zhang::intrinsics(&homographies, centre, scale)?;
+    let kmat = nalgebra::Matrix3::new(k0[0], 0.0, k0[2], 0.0, k0[1], k0[3], 0.0, 0.0, 1.0);
+    let poses: Vec<Isometry3<f64>> = homographies
+        .iter()
+        .map(|hm| zhang::pose(hm, &kmat))
+        .collect::<Result<_>>()?;
+    let lm = LevenbergMarquardt::default();
+    let pinhole = Bundle::new(
+        data,
+        &target.points,
+        target.radius,
+        DistortionModel::Pinhole,
+    );
+    let r0 = lm.solve(&pinhole, pinhole.pack(&k0, &poses))?;
+    if model == DistortionModel::Pinhole {
+        return Ok(Fit {
+            x: r0.params.clone(),
+            report: r0,
+        });
+    }
+    let start_poses: Vec<Isometry3<f64>> = (0..data.len())
+        .map(|v| pinhole.pose(&r0.params, v))
+        .collect();
+    let bundle = Bundle::new(data, &target.points, target.radius, model);
+    let mut intrinsics: Vec<f64> = r0.params.as_slice()[..INTRINSIC_BASE].to_vec();
+    intrinsics.extend(std::iter::repeat_n(0.0, model.coefficients().len()));
+    let report = lm.solve(&bundle, bundle.pack(&intrinsics, &start_poses))?;
+    Ok(Fit {
+        x: report.params.clone(),
+        report,
+    })
+}
+
+/// Leave-one-view-out cross-validation of a model (see [`CrossValidation`]).
+fn cross_validate(
+    data: &[ViewData],
+    target: &Target,
+    centre: (f64, f64),
+    scale: f64,
+    model: DistortionModel,
+) -> Result<CrossValidation> {
+    let n = data.len();
+    let mut per_view = Vec::with_capacity(n);
+    let mut estimates: Vec<Vec<f64>> = Vec::with_capacity(n);
+    let (mut ss, mut count) = (0.0, 0usize);
+    for k in 0..n {
+        let rest: Vec<ViewData> = data
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != k)
+            .map(|(_, d)| d.clone())
+            .collect();
+        let f = fit(&rest, target, centre, scale, model)?;
+        let ni = INTRINSIC_BASE + model.coefficients().len();
+        estimates.push(f.x.as_slice()[..ni].to_vec());
+        let camera = camera_of(f.x.as_slice(), model)?;
+        let (vss, vn) = crate::pose_only::held_out(&camera, &data[k], target)?;
+        per_view.push((vss / vn as f64).sqrt());
+        ss += vss;
+        count += vn;
+    }
+    // The jackknife's standard deviations: sqrt((n - 1) / n sum (e_k - mean)^2).
+    let ni = estimates.first().map_or(0, Vec::len);
+    let jackknife_std = (0..ni)
+        .map(|i| {
+            let mean = estimates.iter().map(|e| e[i]).sum::<f64>() / n as f64;
+            let s2: f64 = estimates.iter().map(|e| (e[i] - mean).powi(2)).sum();
+            ((n as f64 - 1.0) / n as f64 * s2).sqrt()
+        })
+        .collect();
+    Ok(CrossValidation {
+        model,
+        heldout_rms_px: (ss / count.max(1) as f64).sqrt(),
+        per_view_rms_px: per_view,
+        jackknife_std,
+    })
+}
+
+/// A more complex model is chosen only when it lowers the held-out RMS by this fraction:
+/// within it the simpler model predicts new views as well.
+pub const MODEL_GAIN: f64 = 0.01;
+
 fn calibrate_identified(
     views: &[std::result::Result<ViewData, String>],
     target: &Target,
@@ -166,7 +325,6 @@ fn calibrate_identified(
     // Views with a homography (4 points or more, in general position).
     let mut used: Vec<usize> = Vec::new();
     let mut data: Vec<ViewData> = Vec::new();
-    let mut homographies = Vec::new();
     let mut errors: Vec<Option<String>> = vec![None; views.len()];
     for (v, view) in views.iter().enumerate() {
         let d = match view {
@@ -178,10 +336,9 @@ fn calibrate_identified(
         };
         let plane: Vec<Point2<f64>> = d.indices.iter().map(|&i| target.points[i]).collect();
         match harker(&d.pixels, &plane) {
-            Ok(hm) => {
+            Ok(_) => {
                 used.push(v);
                 data.push(d.clone());
-                homographies.push(*hm.image_from_plane());
             }
             Err(e) => errors[v] = Some(format!("no homography: {e}")),
         }
@@ -194,33 +351,64 @@ fn calibrate_identified(
     }
     let centre = (f64::from(w - 1) / 2.0, f64::from(h - 1) / 2.0);
     let scale = f64::from(w.max(h)) / 2.0;
-    let k0 = zhang::intrinsics(&homographies, centre, scale)?;
-    let kmat = nalgebra::Matrix3::new(k0[0], 0.0, k0[2], 0.0, k0[1], k0[3], 0.0, 0.0, 1.0);
-    let poses: Vec<Isometry3<f64>> = homographies
-        .iter()
-        .map(|hm| zhang::pose(hm, &kmat))
-        .collect::<Result<_>>()?;
-    // Pinhole first (the closed form knows no distortion), then the model from there.
-    let lm = LevenbergMarquardt::default();
-    let pinhole = Bundle::new(
-        &data,
-        &target.points,
-        target.radius,
-        DistortionModel::Pinhole,
-    );
-    let r0 = lm.solve(&pinhole, pinhole.pack(&k0, &poses))?;
-    let start_poses: Vec<Isometry3<f64>> = (0..data.len())
-        .map(|v| pinhole.pose(&r0.params, v))
-        .collect();
-    let bundle = Bundle::new(&data, &target.points, target.radius, config.model);
-    let mut intrinsics: Vec<f64> = r0.params.as_slice()[..INTRINSIC_BASE].to_vec();
-    intrinsics.extend(std::iter::repeat_n(0.0, config.model.coefficients().len()));
-    let report = lm.solve(&bundle, bundle.pack(&intrinsics, &start_poses))?;
-    let x = &report.params;
-    let camera = camera_of(x.as_slice(), config.model)?.with_image_size(w, h);
+    // The model: given, or the one that predicts held-out views best.
+    let (model, cross_validation, candidates) = match config.model {
+        ModelChoice::Fixed(m) => {
+            let cv = if config.cross_validate && data.len() > MIN_VIEWS {
+                Some(cross_validate(&data, target, centre, scale, m)?)
+            } else {
+                None
+            };
+            (m, cv, Vec::new())
+        }
+        ModelChoice::Auto => {
+            if data.len() <= MIN_VIEWS {
+                return Err(CameraError::NotEnoughViews {
+                    needed: MIN_VIEWS + 1,
+                    got: data.len(),
+                });
+            }
+            let mut all = Vec::new();
+            for m in DistortionModel::ALL {
+                // A model the views cannot determine is no candidate.
+                if let Ok(cv) = cross_validate(&data, target, centre, scale, m) {
+                    all.push(cv);
+                }
+            }
+            let mut best: Option<&CrossValidation> = None;
+            for cv in &all {
+                if best.is_none_or(|b| cv.heldout_rms_px < b.heldout_rms_px * (1.0 - MODEL_GAIN)) {
+                    best = Some(cv);
+                }
+            }
+            let Some(best) = best.cloned() else {
+                return Err(CameraError::Degenerate {
+                    reason: "no model could be cross-validated".into(),
+                });
+            };
+            (best.model, Some(best), all)
+        }
+    };
+    let Fit { x, report } = fit(&data, target, centre, scale, model)?;
+    let bundle = Bundle::new(&data, &target.points, target.radius, model);
+    let x = &x;
+    let camera = camera_of(x.as_slice(), model)?.with_image_size(w, h);
     let ni = bundle.intrinsic_count();
     let full = report.covariance()?;
-    let covariance = full.view((0, 0), (ni, ni)).into_owned();
+    let fit_covariance = full.view((0, 0), (ni, ni)).into_owned();
+    // The fit's covariance assumes independent centre errors. On real photos they are
+    // correlated within a view (the print, the lens), and the leave-one-view-out spread
+    // shows it: ViSP's photos give a jackknife sigma(fx) twice the fit's. The covariance
+    // is scaled by the mean ratio of the jackknife's to the fit's variances over fx, fy,
+    // cx, cy when that exceeds 1.
+    let inflation = cross_validation.as_ref().map_or(1.0, |cv| {
+        let ratios: Vec<f64> = (0..INTRINSIC_BASE)
+            .filter(|&i| fit_covariance[(i, i)] > 0.0)
+            .map(|i| cv.jackknife_std[i].powi(2) / fit_covariance[(i, i)])
+            .collect();
+        (ratios.iter().sum::<f64>() / ratios.len().max(1) as f64).max(1.0)
+    });
+    let covariance = &fit_covariance * inflation;
     let points: usize = data.iter().map(|d| d.indices.len()).sum();
     let ss: f64 = report.residuals.iter().map(|r| r * r).sum();
     let mut reports: Vec<ViewReport> = views
@@ -245,9 +433,13 @@ fn calibrate_identified(
     }
     Ok(CameraCalibration {
         camera,
-        model: config.model,
+        model,
+        cross_validation,
+        candidates,
         rms_px: (ss / points as f64).sqrt(),
         covariance,
+        fit_covariance,
+        variance_inflation: inflation,
         views: reports,
     })
 }

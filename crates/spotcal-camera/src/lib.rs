@@ -14,11 +14,13 @@ mod bundle;
 mod calibrate;
 mod error;
 mod model;
+mod pose_only;
 mod target;
 mod zhang;
 
 pub use calibrate::{
-    CalibrationConfig, CameraCalibration, MIN_VIEWS, ViewReport, calibrate, calibrate_points,
+    CalibrationConfig, CameraCalibration, CrossValidation, MIN_VIEWS, MODEL_GAIN, ModelChoice,
+    ViewReport, calibrate, calibrate_points,
 };
 pub use error::{CameraError, Result};
 pub use model::DistortionModel;

@@ -8,6 +8,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use spotcal_camera::{CalibrationConfig, DistortionModel, Target, calibrate};
+
 use spotcal_spots::{Detector, DetectorConfig, Frame, Polarity, Spot};
 use spotcal_testkit::realdata;
 
@@ -77,6 +78,25 @@ fn visp_circle_grid_calibrates_like_opencv_or_better() {
             (k.fu - f_anchor[0]).abs() <= 1.6 && (k.fv - f_anchor[1]).abs() <= 1.6,
             "{k:?}"
         );
+        let cv = cal.cross_validation.as_ref().unwrap();
+        eprintln!(
+            "{}: held-out RMS {:.4} px (OpenCV's leave-one-view-out: 0.346 pinhole, 0.332 k1); \
+             jackknife sigma fx {:.2}, reported {:.2} (the fit's {:.2}, inflation {:.2})",
+            model.name(),
+            cv.heldout_rms_px,
+            cv.jackknife_std[0],
+            sd[0],
+            cal.fit_covariance[(0, 0)].sqrt(),
+            cal.variance_inflation
+        );
+        // Issue 15: the reported sigma(fx) at least 0.6x the jackknife's (OpenCV's is
+        // 2.3-4.2x smaller on real photos).
+        assert!(
+            sd[0] >= 0.6 * cv.jackknife_std[0],
+            "{} < 0.6 x {}",
+            sd[0],
+            cv.jackknife_std[0]
+        );
         if model == DistortionModel::Pinhole {
             assert!(
                 (k.u0 - 163.87).abs() <= 0.7 && (k.v0 - 113.30).abs() <= 0.7,
@@ -84,4 +104,32 @@ fn visp_circle_grid_calibrates_like_opencv_or_better() {
             );
         }
     }
+}
+
+/// `--model auto` on the photos: chosen by held-out error, and not the 5-parameter model
+/// (which overfits five views of a 6 x 6 grid: OpenCV gets cy 117.8, k3 1.9).
+#[test]
+fn visp_auto_model_does_not_overfit() {
+    let Some(spots) = spots() else {
+        return;
+    };
+    let refs: Vec<&[Spot]> = spots.iter().map(Vec::as_slice).collect();
+    let target = Target::circle_grid(6, 6, 34.0, 11.4).unwrap();
+    let cal = calibrate(&refs, &target, [320, 240], &CalibrationConfig::default()).unwrap();
+    for c in &cal.candidates {
+        eprintln!(
+            "auto: {} held-out RMS {:.4} px",
+            c.model.name(),
+            c.heldout_rms_px
+        );
+    }
+    eprintln!("auto: chose {}", cal.model.name());
+    assert_eq!(cal.candidates.len(), 4);
+    assert_ne!(cal.model, DistortionModel::OpenCv5);
+    let chosen = cal.cross_validation.as_ref().unwrap().heldout_rms_px;
+    assert!(
+        cal.candidates
+            .iter()
+            .all(|c| c.heldout_rms_px >= chosen * (1.0 - 0.011))
+    );
 }

@@ -10,7 +10,14 @@ use nalgebra::{Isometry3, Matrix3, Point2, Translation3, UnitQuaternion, Vector3
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use spotcal_camera::{CalibrationConfig, Target, calibrate_points};
+use spotcal_camera::{CalibrationConfig, DistortionModel, Target, calibrate_points};
+
+/// The true model, not cross-validated (the Monte Carlo is about the fit itself).
+fn config() -> CalibrationConfig {
+    CalibrationConfig::default()
+        .model(DistortionModel::K1K2)
+        .cross_validate(false)
+}
 use spotcal_geometry::camera::{Camera, Distortion, Intrinsics};
 
 const W: u32 = 1280;
@@ -122,7 +129,7 @@ fn noise_free_features_give_the_camera_back() {
     let target = target();
     let poses = poses(&mut rng, (10.0, 60.0));
     let data = views(&cam, &poses, &target, 0.0, &mut rng);
-    let cal = calibrate_points(&data, &target, [W, H], &CalibrationConfig::default()).unwrap();
+    let cal = calibrate_points(&data, &target, [W, H], &config()).unwrap();
     let k = cal.camera.intrinsics;
     let d = cal.camera.distortion.to_opencv();
     eprintln!(
@@ -152,11 +159,10 @@ fn reported_sigma_matches_the_spread_and_the_bias_is_modelled() {
     for _ in 0..trials {
         let poses = poses(&mut rng, (10.0, 60.0));
         let data = views(&cam, &poses, &target, 0.01, &mut rng);
-        let cal = calibrate_points(&data, &target, [W, H], &CalibrationConfig::default()).unwrap();
+        let cal = calibrate_points(&data, &target, [W, H], &config()).unwrap();
         let mut naive_target = target.clone();
         naive_target.radius = 0.0;
-        let naive =
-            calibrate_points(&data, &naive_target, [W, H], &CalibrationConfig::default()).unwrap();
+        let naive = calibrate_points(&data, &naive_target, [W, H], &config()).unwrap();
         for (c, out) in [(&cal, &mut z), (&naive, &mut z_naive)] {
             let k = c.camera.intrinsics;
             let d = c.camera.distortion.to_opencv();
