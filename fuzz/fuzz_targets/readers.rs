@@ -21,7 +21,7 @@ fuzz_target!(|data: &[u8]| {
     if std::fs::write(path, body).is_err() {
         return;
     }
-    match pick % 9 {
+    match pick % 10 {
         0 => drop(io::read_layout(path)),
         1 => drop(io::read_calibration(path)),
         2 => drop(io::read_intrinsics(path)),
@@ -30,6 +30,7 @@ fuzz_target!(|data: &[u8]| {
         5 => drop(io::read_handeye_poses(path)),
         6 => drop(io::read_geometry(path)),
         7 => drop(io::read_measurements(path)),
-        _ => drop(io::read_calibration_images(path)),
+        8 => drop(io::read_calibration_images(path)),
+        _ => drop(io::read_target(path)),
     }
 });

@@ -35,7 +35,7 @@ impl DistortionModel {
     }
 
     /// Indices into (k1, k2, p1, p2, k3) of the estimated coefficients.
-    pub(crate) fn coefficients(&self) -> &'static [usize] {
+    pub fn coefficients(&self) -> &'static [usize] {
         match self {
             Self::Pinhole => &[],
             Self::K1 => &[0],

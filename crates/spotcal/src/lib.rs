@@ -17,6 +17,7 @@
 pub mod io;
 pub mod overlay;
 
+pub use spotcal_camera as camera;
 pub use spotcal_geometry as geometry;
 pub use spotcal_handeye as handeye;
 pub use spotcal_kinematics as kinematics;

@@ -13,7 +13,7 @@ use spotcal::io;
 type Reader = fn(&Path) -> bool;
 
 /// Each reader, as "did it return Ok".
-const READERS: [(&str, Reader); 9] = [
+const READERS: [(&str, Reader); 10] = [
     ("layout", |p| io::read_layout(p).is_ok()),
     ("calibration", |p| io::read_calibration(p).is_ok()),
     ("intrinsics", |p| io::read_intrinsics(p).is_ok()),
@@ -22,6 +22,7 @@ const READERS: [(&str, Reader); 9] = [
     ("handeye poses", |p| io::read_handeye_poses(p).is_ok()),
     ("pdtpm geometry", |p| io::read_geometry(p).is_ok()),
     ("pdtpm measurements", |p| io::read_measurements(p).is_ok()),
+    ("target", |p| io::read_target(p).is_ok()),
     ("calibration images", |p| {
         io::read_calibration_images(p).is_ok()
     }),

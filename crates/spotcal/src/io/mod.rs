@@ -15,6 +15,7 @@
 //! | `spots` | the `spotcal detect` spot object |
 //! | `layout` | the LED layout file |
 //! | `calibration` | the planar calibration file |
+//! | `camera` | the target file and the camera calibration's outputs |
 //! | `calibration_images` | several calibration images at known poses |
 //! | `intrinsics` | camera intrinsics: spotcal JSON, OpenCV FileStorage, ROS `camera_info` |
 //! | `pairs` | the homography pairs file |
@@ -32,6 +33,7 @@ use thiserror::Error;
 
 mod calibration;
 mod calibration_images;
+mod camera;
 mod handeye;
 mod homography;
 mod image;
@@ -49,6 +51,7 @@ pub use calibration::{calibration_json, read_calibration};
 pub use calibration_images::{
     CalibrationImage, MAX_CALIBRATION_IMAGES, calibration_images_json, read_calibration_images,
 };
+pub use camera::{camera_calibration_json, opencv_yaml, read_target, ros_yaml};
 pub use handeye::{handeye_json, handeye_poses_json, read_handeye_poses};
 pub use homography::homography_json;
 pub use image::read_frame;

@@ -4,6 +4,7 @@
 //! Exit status: 0 success, 2 bad input, 1 a computation that failed; always one line on
 //! stderr for an error, never a panic.
 
+mod camera;
 mod detect;
 mod handeye;
 mod homography;
@@ -40,6 +41,9 @@ enum Command {
     /// PDTPM inverse and direct kinematics and kinematic calibration.
     #[command(subcommand)]
     Pdtpm(pdtpm::Command),
+    /// Camera calibration from a target of circles (intrinsics and distortion).
+    #[command(subcommand)]
+    Camera(camera::Command),
 }
 
 /// A failure, classified by exit status.
@@ -92,6 +96,7 @@ fn main() -> ExitCode {
         Command::Laser(cmd) => laser::run(&cmd),
         Command::Handeye(args) => handeye::run(&args),
         Command::Pdtpm(cmd) => pdtpm::run(&cmd),
+        Command::Camera(cmd) => camera::run(&cmd),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

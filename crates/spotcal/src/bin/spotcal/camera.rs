@@ -1,0 +1,144 @@
+//! `spotcal camera calibrate` (contract: `../shared/cli-contract.md`).
+
+use std::path::PathBuf;
+
+use clap::{Subcommand, ValueEnum};
+use spotcal::camera::{CalibrationConfig, CameraError, DistortionModel, calibrate};
+use spotcal::io;
+use spotcal::spots::{Detector, DetectorConfig, Polarity, Spot};
+
+use super::Failure;
+
+/// Camera calibration from images of a planar target of circles.
+#[derive(Subcommand)]
+pub(crate) enum Command {
+    /// Intrinsics and distortion from several images of a target (circle grid or layout).
+    Calibrate(CalibrateArgs),
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub(crate) enum ModelArg {
+    /// The model with the lowest leave-one-view-out error (a more complex one must gain
+    /// 1 %).
+    Auto,
+    /// No distortion.
+    Pinhole,
+    /// k1.
+    K1,
+    /// k1, k2.
+    K1k2,
+    /// k1, k2, p1, p2, k3.
+    Opencv5,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub(crate) enum FormatArg {
+    /// spotcal JSON: a valid `--intrinsics` file, with the report.
+    Spotcal,
+    /// OpenCV FileStorage YAML.
+    Opencv,
+    /// ROS camera_info YAML.
+    Ros,
+}
+
+#[derive(clap::Args)]
+pub(crate) struct CalibrateArgs {
+    /// Target file: `{"kind": "circle-grid", "rows", "cols", "pitch", "radius"}`
+    /// (or `asymmetric-circle-grid`; dark by default), or an LED layout file (bright).
+    #[arg(long, value_name = "FILE")]
+    target: PathBuf,
+    /// Images of the target (all of one size).
+    #[arg(required = true, value_name = "IMAGE")]
+    images: Vec<PathBuf>,
+    /// Distortion model.
+    #[arg(long, value_enum, default_value = "auto")]
+    model: ModelArg,
+    /// Write the calibration here (in `--format`); the spotcal report goes to stdout.
+    #[arg(short, long, value_name = "FILE")]
+    output: Option<PathBuf>,
+    /// Format of the written calibration (stdout without `-o`).
+    #[arg(long, value_enum, default_value = "spotcal")]
+    format: FormatArg,
+}
+
+pub(crate) fn run(cmd: &Command) -> Result<(), Failure> {
+    match cmd {
+        Command::Calibrate(a) => run_calibrate(a),
+    }
+}
+
+fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
+    let target = io::read_target(&a.target)?;
+    let polarity = if target.dark {
+        Polarity::Dark
+    } else {
+        Polarity::Bright
+    };
+    let det = Detector::new(DetectorConfig::default().polarity(polarity))
+        .map_err(|e| Failure::Input(e.to_string()))?;
+    let mut size: Option<[u32; 2]> = None;
+    let mut spots: Vec<Vec<Spot>> = Vec::with_capacity(a.images.len());
+    for path in &a.images {
+        let frame = io::read_frame(path)?;
+        let here = [frame.width() as u32, frame.height() as u32];
+        match size {
+            None => size = Some(here),
+            Some(s) if s != here => {
+                return Err(Failure::Input(format!(
+                    "{}: {} x {} px, the first image is {} x {}",
+                    path.display(),
+                    here[0],
+                    here[1],
+                    s[0],
+                    s[1]
+                )));
+            }
+            _ => {}
+        }
+        spots.push(
+            det.detect(&frame)
+                .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?,
+        );
+    }
+    let size = size.ok_or_else(|| Failure::Input("no images".into()))?;
+    let config = match a.model {
+        ModelArg::Auto => CalibrationConfig::default().auto_model(),
+        ModelArg::Pinhole => CalibrationConfig::default().model(DistortionModel::Pinhole),
+        ModelArg::K1 => CalibrationConfig::default().model(DistortionModel::K1),
+        ModelArg::K1k2 => CalibrationConfig::default().model(DistortionModel::K1K2),
+        ModelArg::Opencv5 => CalibrationConfig::default().model(DistortionModel::OpenCv5),
+    };
+    let refs: Vec<&[Spot]> = spots.iter().map(Vec::as_slice).collect();
+    let cal = calibrate(&refs, &target, size, &config).map_err(|e| match e {
+        CameraError::NotEnoughViews { .. } | CameraError::Degenerate { .. } => Failure::Input(
+            format!("{e} (views without a verified target: {})", a.images.len()),
+        ),
+        e => Failure::Compute(e.to_string()),
+    })?;
+    let names: Vec<String> = a.images.iter().map(|p| p.display().to_string()).collect();
+    let report = io::camera_calibration_json(&cal, &names);
+    let text = match a.format {
+        FormatArg::Spotcal => None,
+        FormatArg::Opencv => Some(io::opencv_yaml(&cal.camera)),
+        FormatArg::Ros => Some(io::ros_yaml(&cal.camera)),
+    };
+    match (&a.output, text) {
+        (Some(p), None) => {
+            io::write_json(&report, Some(p))?;
+            io::write_json(&report, None)?;
+        }
+        (Some(p), Some(t)) => {
+            std::fs::write(p, t)
+                .map_err(|e| Failure::Input(format!("{}: cannot write: {e}", p.display())))?;
+            io::write_json(&report, None)?;
+        }
+        (None, None) => io::write_json(&report, None)?,
+        (None, Some(t)) => {
+            use std::io::Write as _;
+            std::io::stdout()
+                .write_all(t.as_bytes())
+                .map_err(|e| Failure::Input(format!("<stdout>: cannot write: {e}")))?;
+        }
+    }
+    Ok(())
+}
