@@ -9,7 +9,9 @@
 use nalgebra::{DMatrix, DVector, Isometry3, Point2, Translation3, UnitQuaternion, Vector3};
 use spotcal_geometry::lsq::Problem;
 
-use crate::model::{DistortionModel, INTRINSIC_BASE, camera_of, circle_image_centre};
+use crate::model::{
+    CircleImage, DistortionModel, INTRINSIC_BASE, camera_of, circle_image_centre, distorted_centre,
+};
 use crate::{CameraError, Result};
 
 /// One view's identified circles: target point indices and detected centres, px.
@@ -79,8 +81,8 @@ impl<'a> Bundle<'a> {
         )
     }
 
-    /// The normalised ideal centres of view `view`'s circles at pose `pose`.
-    fn centres(&self, view: usize, pose: &Isometry3<f64>) -> Result<Vec<Point2<f64>>> {
+    /// The images (normalised, ideal) of view `view`'s circles at pose `pose`.
+    fn centres(&self, view: usize, pose: &Isometry3<f64>) -> Result<Vec<CircleImage>> {
         self.views[view]
             .indices
             .iter()
@@ -118,7 +120,7 @@ impl Problem for Bundle<'_> {
             for (k, (c, p)) in centres.iter().zip(&data.pixels).enumerate() {
                 let q = cam
                     .intrinsics
-                    .pixel_from_normalized(&cam.distortion.distort(c));
+                    .pixel_from_normalized(&distorted_centre(&cam.distortion, c));
                 out[o + 2 * k] = q.x - p.x;
                 out[o + 2 * k + 1] = q.y - p.y;
             }
@@ -136,16 +138,32 @@ impl Problem for Bundle<'_> {
             let centres = self.centres(v, &pose)?;
             let o = self.offsets[v];
             for (k, c) in centres.iter().enumerate() {
-                let d = cam.distortion.distort(c);
+                let d = distorted_centre(&cam.distortion, c);
                 let (rx, ry) = (o + 2 * k, o + 2 * k + 1);
                 out[(rx, 0)] = d.x;
                 out[(ry, 1)] = d.y;
                 out[(rx, 2)] = 1.0;
                 out[(ry, 3)] = 1.0;
-                let jd = cam.distortion.distort_jacobian_coeffs(c);
-                for (slot, &i) in coeffs.iter().enumerate() {
-                    out[(rx, INTRINSIC_BASE + slot)] = fx * jd[(0, i)];
-                    out[(ry, INTRINSIC_BASE + slot)] = fy * jd[(1, i)];
+            }
+            // The coefficients: central differences (the feature's curvature term
+            // depends on them too).
+            for slot in 0..coeffs.len() {
+                let col = INTRINSIC_BASE + slot;
+                let step = 1e-7;
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[col] += step;
+                xm[col] -= step;
+                let (cp, cm) = (
+                    camera_of(xp.as_slice(), self.model)?,
+                    camera_of(xm.as_slice(), self.model)?,
+                );
+                for (k, c) in centres.iter().enumerate() {
+                    let (a, b) = (
+                        distorted_centre(&cp.distortion, c),
+                        distorted_centre(&cm.distortion, c),
+                    );
+                    out[(o + 2 * k, col)] = fx * (a.x - b.x) / (2.0 * step);
+                    out[(o + 2 * k + 1, col)] = fy * (a.y - b.y) / (2.0 * step);
                 }
             }
             // The pose: central differences on this view's points only.
@@ -167,9 +185,9 @@ impl Problem for Bundle<'_> {
                 for (k, (a, b)) in cp.iter().zip(&cm).enumerate() {
                     let (qa, qb) = (
                         cam.intrinsics
-                            .pixel_from_normalized(&cam.distortion.distort(a)),
+                            .pixel_from_normalized(&distorted_centre(&cam.distortion, a)),
                         cam.intrinsics
-                            .pixel_from_normalized(&cam.distortion.distort(b)),
+                            .pixel_from_normalized(&distorted_centre(&cam.distortion, b)),
                     );
                     out[(o + 2 * k, po + p)] = (qa.x - qb.x) / (2.0 * step);
                     out[(o + 2 * k + 1, po + p)] = (qa.y - qb.y) / (2.0 * step);

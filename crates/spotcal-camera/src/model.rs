@@ -59,6 +59,49 @@ pub(crate) fn camera_of(x: &[f64], model: DistortionModel) -> Result<Camera> {
     Ok(Camera::new(k, Distortion::from_opencv(&d)?))
 }
 
+/// The image of a circle in normalised ideal coordinates: the conic's centre and the
+/// ellipse's shape `S = M^-1` for `(x - c)^T M (x - c) <= 1` (zero for a point).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct CircleImage {
+    pub(crate) centre: Point2<f64>,
+    pub(crate) shape: Matrix2<f64>,
+}
+
+/// Where the detector puts the centre of the distorted image of `image`: the area
+/// centroid of the distorted ellipse, to second order the distorted conic centre plus
+/// `J S g / 4 + [tr(H_k S)]_k / 8` (`S / 4` is the ellipse's second moment), with `J`,
+/// `H_k` the first and second derivatives of the distortion and `g` the gradient of
+/// `log |det J|` (both by central differences of the analytic Jacobian). It is
+/// `(rho / f)^2`-small, but 0.06 px for 15 px discs at k1 = -0.2. On rendered images
+/// (`tests/renders.rs`) the distorted conic centre alone put fx +19 sigma off, the
+/// outline's mean (`tr(H_k S) / 4`) +3.6 sigma, the area centroid -0.4 sigma.
+pub(crate) fn distorted_centre(d: &Distortion, image: &CircleImage) -> Point2<f64> {
+    let c = image.centre;
+    let base = d.distort(&c);
+    if image.shape == Matrix2::zeros() || d.is_none() {
+        return base;
+    }
+    let h = 1e-5;
+    let j = d.distort_jacobian(&c);
+    let jx = |dx: f64, dy: f64| d.distort_jacobian(&Point2::new(c.x + dx, c.y + dy));
+    let (jxp, jxm, jyp, jym) = (jx(h, 0.0), jx(-h, 0.0), jx(0.0, h), jx(0.0, -h));
+    // H_k[i][j] = d J[k][i] / d x_j
+    let dj_dx = (jxp - jxm) / (2.0 * h);
+    let dj_dy = (jyp - jym) / (2.0 * h);
+    let s = image.shape;
+    let mut second = Vector2::zeros();
+    for k in 0..2 {
+        let hk = Matrix2::new(dj_dx[(k, 0)], dj_dy[(k, 0)], dj_dx[(k, 1)], dj_dy[(k, 1)]);
+        second[k] = (hk * s).trace();
+    }
+    let det = j.determinant();
+    let g = Vector2::new(
+        (jxp.determinant() - jxm.determinant()) / (2.0 * h * det),
+        (jyp.determinant() - jym.determinant()) / (2.0 * h * det),
+    );
+    base + (j * s * g) / 4.0 + second / 8.0
+}
+
 /// The centre of the image of the circle of radius `r` at `x` (target plane, z = 0) in
 /// normalised ideal coordinates, for the pose `camera_from_target`: the centre of the
 /// conic `G^-T Q G^-1`, `G = [r1 r2 t]`. (The image of the circle's centre is off it by
@@ -68,14 +111,17 @@ pub(crate) fn circle_image_centre(
     camera_from_target: &Isometry3<f64>,
     x: &Point2<f64>,
     r: f64,
-) -> Option<Point2<f64>> {
+) -> Option<CircleImage> {
     let rot = camera_from_target.rotation.to_rotation_matrix();
     let m = rot.matrix();
     let t = camera_from_target.translation.vector;
     let g = Matrix3::from_columns(&[m.column(0).into_owned(), m.column(1).into_owned(), t]);
     if r == 0.0 {
         let p = g * Vector3::new(x.x, x.y, 1.0);
-        return (p.z > 0.0).then(|| Point2::new(p.x / p.z, p.y / p.z));
+        return (p.z > 0.0).then(|| CircleImage {
+            centre: Point2::new(p.x / p.z, p.y / p.z),
+            shape: Matrix2::zeros(),
+        });
     }
     let q = Matrix3::new(
         1.0,
@@ -92,7 +138,16 @@ pub(crate) fn circle_image_centre(
     let c = gi.transpose() * q * gi;
     let a = Matrix2::new(c[(0, 0)], c[(0, 1)], c[(1, 0)], c[(1, 1)]);
     let centre = -(a.try_inverse()? * Vector2::new(c[(0, 2)], c[(1, 2)]));
+    // (x - c)^T A (x - c) + f(c) = 0 on the outline, f(c) < 0 inside: M = A / -f(c).
+    let f = (centre.transpose() * a * centre)[0]
+        + 2.0 * (c[(0, 2)] * centre.x + c[(1, 2)] * centre.y)
+        + c[(2, 2)];
+    let shape = a.try_inverse()? * -f;
     // In front of the camera: the circle's centre maps to positive depth.
     let depth = (g * Vector3::new(x.x, x.y, 1.0)).z;
-    (depth > 0.0 && centre.iter().all(|v| v.is_finite())).then(|| Point2::from(centre))
+    (depth > 0.0 && centre.iter().all(|v| v.is_finite()) && shape.iter().all(|v| v.is_finite()))
+        .then(|| CircleImage {
+            centre: Point2::from(centre),
+            shape,
+        })
 }

@@ -6,7 +6,7 @@ use spotcal_geometry::homography::harker;
 use spotcal_geometry::lsq::{LevenbergMarquardt, Problem};
 
 use crate::bundle::ViewData;
-use crate::model::circle_image_centre;
+use crate::model::{circle_image_centre, distorted_centre};
 use crate::target::Target;
 use crate::{CameraError, Result, zhang};
 
@@ -37,7 +37,7 @@ impl PoseOnly<'_> {
                 Ok(self
                     .camera
                     .intrinsics
-                    .pixel_from_normalized(&self.camera.distortion.distort(&c)))
+                    .pixel_from_normalized(&distorted_centre(&self.camera.distortion, &c)))
             })
             .collect()
     }

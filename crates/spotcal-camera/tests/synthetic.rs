@@ -1,5 +1,6 @@
-//! The calibration on synthetic centres: the model's own features (each circle's image
-//! centre, distorted) with Gaussian noise. Seeded Monte Carlo: the estimates against the
+//! The calibration on synthetic centres: each circle's detected centre taken as the area
+//! centroid of its distorted image, integrated numerically (the library models it to
+//! second order), with Gaussian noise. Seeded Monte Carlo: the estimates against the
 //! truth in units of their reported standard deviations, and what the perspective bias
 //! does to a calibration that ignores it.
 
@@ -58,8 +59,10 @@ fn poses(rng: &mut ChaCha8Rng, tilt: (f64, f64)) -> Vec<Isometry3<f64>> {
         .collect()
 }
 
-/// The detected centre of a circle under the truth: its image's centre (the conic),
-/// distorted. `radius` 0: the image of its centre.
+/// The detected centre of a circle under the truth: the area centroid of its distorted
+/// image, by numerical integration over the disc (a polar midpoint grid of 12 x 24 on the
+/// target plane, each point weighted by the composed map's Jacobian), not by the
+/// library's second-order formula. `radius` 0: the image of its centre.
 fn feature(cam: &Camera, pose: &Isometry3<f64>, x: &Point2<f64>, radius: f64) -> Point2<f64> {
     let rot = pose.rotation.to_rotation_matrix();
     let m = rot.matrix();
@@ -68,28 +71,45 @@ fn feature(cam: &Camera, pose: &Isometry3<f64>, x: &Point2<f64>, radius: f64) ->
         m.column(1).into_owned(),
         pose.translation.vector,
     ]);
-    let centre = if radius == 0.0 {
-        let p = g * Vector3::new(x.x, x.y, 1.0);
-        Point2::new(p.x / p.z, p.y / p.z)
-    } else {
-        let q = Matrix3::new(
-            1.0,
-            0.0,
-            -x.x,
-            0.0,
-            1.0,
-            -x.y,
-            -x.x,
-            -x.y,
-            x.x * x.x + x.y * x.y - radius * radius,
-        );
-        let gi = g.try_inverse().unwrap();
-        let c = gi.transpose() * q * gi;
-        let a = nalgebra::Matrix2::new(c[(0, 0)], c[(0, 1)], c[(1, 0)], c[(1, 1)]);
-        Point2::from(-(a.try_inverse().unwrap() * nalgebra::Vector2::new(c[(0, 2)], c[(1, 2)])))
+    let to_image = |p: &Point2<f64>| {
+        let q = g * Vector3::new(p.x, p.y, 1.0);
+        Point2::new(q.x / q.z, q.y / q.z)
     };
+    if radius == 0.0 {
+        return cam
+            .intrinsics
+            .pixel_from_normalized(&cam.distortion.distort(&to_image(x)));
+    }
+    // Integrate over the disc on the target plane: d(image area) = |det| of the plane's
+    // map times the distortion's, by finite differences of the composed map.
+    let map = |p: &Point2<f64>| cam.distortion.distort(&to_image(p));
+    let (n_r, n_t) = (12, 24);
+    let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+    let h = 1e-6 * radius;
+    for i in 0..n_r {
+        let r = radius * (f64::from(i) + 0.5) / f64::from(n_r);
+        for j in 0..n_t {
+            let t = std::f64::consts::TAU * (f64::from(j) + 0.5) / f64::from(n_t);
+            let p = Point2::new(x.x + r * t.cos(), x.y + r * t.sin());
+            let (px, mx) = (
+                map(&Point2::new(p.x + h, p.y)),
+                map(&Point2::new(p.x - h, p.y)),
+            );
+            let (py, my) = (
+                map(&Point2::new(p.x, p.y + h)),
+                map(&Point2::new(p.x, p.y - h)),
+            );
+            let det = ((px.x - mx.x) * (py.y - my.y) - (py.x - my.x) * (px.y - mx.y)).abs()
+                / (4.0 * h * h);
+            let w = det * r;
+            let q = map(&p);
+            sx += w * q.x;
+            sy += w * q.y;
+            sw += w;
+        }
+    }
     cam.intrinsics
-        .pixel_from_normalized(&cam.distortion.distort(&centre))
+        .pixel_from_normalized(&Point2::new(sx / sw, sy / sw))
 }
 
 fn views(
@@ -136,10 +156,12 @@ fn noise_free_features_give_the_camera_back() {
         "noise-free: fx {} fy {} cx {} cy {} k1 {} k2 {} rms {:.2e}",
         k.fu, k.fv, k.u0, k.v0, d[0], d[1], cal.rms_px
     );
-    assert!((k.fu - 1100.0).abs() < 1e-6 && (k.fv - 1100.0).abs() < 1e-6);
-    assert!((k.u0 - 641.3).abs() < 1e-6 && (k.v0 - 478.2).abs() < 1e-6);
-    assert!((d[0] + 0.2).abs() < 1e-8 && (d[1] - 0.08).abs() < 1e-8);
-    assert!(cal.rms_px < 1e-7);
+    // What is left is the second-order feature model's own error (and the quadrature's):
+    // 3e-5 px in the focal length, 3e-7 px RMS.
+    assert!((k.fu - 1100.0).abs() < 1e-3 && (k.fv - 1100.0).abs() < 1e-3);
+    assert!((k.u0 - 641.3).abs() < 1e-3 && (k.v0 - 478.2).abs() < 1e-3);
+    assert!((d[0] + 0.2).abs() < 1e-6 && (d[1] - 0.08).abs() < 1e-6);
+    assert!(cal.rms_px < 1e-5);
     assert!(cal.views.iter().all(|v| v.used));
 }
 
