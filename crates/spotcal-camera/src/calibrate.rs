@@ -4,7 +4,7 @@
 use nalgebra::{DMatrix, Isometry3, Point2};
 use spotcal_geometry::camera::Camera;
 use spotcal_geometry::homography::harker;
-use spotcal_geometry::lsq::LevenbergMarquardt;
+use spotcal_geometry::lsq::{LevenbergMarquardt, Loss};
 use spotcal_planar::identify::{self, IdentifyConfig, Observation};
 use spotcal_spots::Spot;
 
@@ -85,6 +85,8 @@ pub struct ViewReport {
     pub error: Option<String>,
     /// The target's circles identified in it (indices into [`Target::points`]).
     pub identified: Vec<usize>,
+    /// Those of them left out as outliers (beyond [`OUTLIER_SIGMAS`] robust sigmas).
+    pub outliers: Vec<usize>,
     /// RMS distance between the detected centres and the model's, px.
     pub rms_px: f64,
     /// The target's pose in the camera frame.
@@ -220,6 +222,17 @@ fn fit(
     scale: f64,
     model: DistortionModel,
 ) -> Result<Fit> {
+    fit_with(data, target, centre, scale, model, Loss::Squared)
+}
+
+fn fit_with(
+    data: &[ViewData],
+    target: &Target,
+    centre: (f64, f64),
+    scale: f64,
+    model: DistortionModel,
+    loss: Loss,
+) -> Result<Fit> {
     let homographies: Vec<nalgebra::Matrix3<f64>> = data
         .iter()
         .map(|d| {
@@ -233,7 +246,7 @@ fn fit(
         .iter()
         .map(|hm| zhang::pose(hm, &kmat))
         .collect::<Result<_>>()?;
-    let lm = LevenbergMarquardt::default();
+    let lm = LevenbergMarquardt::default().loss(loss);
     let pinhole = Bundle::new(
         data,
         &target.points,
@@ -305,6 +318,76 @@ fn cross_validate(
     })
 }
 
+/// A centre is an outlier when its residual exceeds this many times the robust scale of
+/// all residuals (the median residual length over its value for 2-D Gaussian noise,
+/// `sqrt(2 ln 2)`).
+pub const OUTLIER_SIGMAS: f64 = 5.0;
+
+/// No centre within this distance of the model is an outlier, px.
+pub const OUTLIER_FLOOR_PX: f64 = 0.01;
+
+/// Find and remove outlying centres: a fit with a Cauchy loss of scale 1 px (a
+/// displaced centre barely pulls it), then twice: the residuals' robust scale, the
+/// centres beyond [`OUTLIER_SIGMAS`] of it removed, a plain fit on the rest. Returns the
+/// cleaned views and, per view, the target indices removed.
+fn reject_outliers(
+    data: &[ViewData],
+    target: &Target,
+    centre: (f64, f64),
+    scale: f64,
+    model: DistortionModel,
+) -> Result<(Vec<ViewData>, Vec<Vec<usize>>)> {
+    let mut clean: Vec<ViewData> = data.to_vec();
+    let mut removed: Vec<Vec<usize>> = vec![Vec::new(); data.len()];
+    let mut f = fit_with(&clean, target, centre, scale, model, Loss::Cauchy(1.0))?;
+    for _ in 0..2 {
+        let norms: Vec<f64> = f
+            .report
+            .residuals
+            .as_slice()
+            .chunks(2)
+            .map(|r| (r[0] * r[0] + r[1] * r[1]).sqrt())
+            .collect();
+        let mut sorted = norms.clone();
+        sorted.sort_by(f64::total_cmp);
+        let sigma = sorted[sorted.len() / 2] / (2.0 * std::f64::consts::LN_2).sqrt();
+        // Never below 0.01 px: a centre that close fits, whatever the others do (on
+        // noise-free data the residuals are the model's own 1e-6 px).
+        let limit = (OUTLIER_SIGMAS * sigma).max(OUTLIER_FLOOR_PX);
+        let mut at = 0;
+        let mut any = false;
+        for (v, view) in clean.iter_mut().enumerate() {
+            let n = view.indices.len();
+            let keep: Vec<bool> = norms[at..at + n].iter().map(|&r| r <= limit).collect();
+            at += n;
+            // A view keeps at least the points a homography needs (else it is all
+            // outliers, and the pose's fit says nothing).
+            if keep.iter().filter(|&&k| k).count() < 4 {
+                continue;
+            }
+            if keep.iter().any(|&k| !k) {
+                any = true;
+                let mut indices = Vec::with_capacity(n);
+                let mut pixels = Vec::with_capacity(n);
+                for (k, &ok) in keep.iter().enumerate() {
+                    if ok {
+                        indices.push(view.indices[k]);
+                        pixels.push(view.pixels[k]);
+                    } else {
+                        removed[v].push(view.indices[k]);
+                    }
+                }
+                *view = ViewData { indices, pixels };
+            }
+        }
+        if !any {
+            break;
+        }
+        f = fit(&clean, target, centre, scale, model)?;
+    }
+    Ok((clean, removed))
+}
+
 /// A more complex model is chosen only when it lowers the held-out RMS by this fraction:
 /// within it the simpler model predicts new views as well.
 pub const MODEL_GAIN: f64 = 0.01;
@@ -351,6 +434,13 @@ fn calibrate_identified(
     }
     let centre = (f64::from(w - 1) / 2.0, f64::from(h - 1) / 2.0);
     let scale = f64::from(w.max(h)) / 2.0;
+    // Outlying centres out first (a flexible model for auto: it must not call a
+    // distortion an outlier).
+    let rejection_model = match config.model {
+        ModelChoice::Fixed(m) => m,
+        ModelChoice::Auto => DistortionModel::K1K2,
+    };
+    let (data, outliers) = reject_outliers(&data, target, centre, scale, rejection_model)?;
     // The model: given, or the one that predicts held-out views best.
     let (model, cross_validation, candidates) = match config.model {
         ModelChoice::Fixed(m) => {
@@ -418,6 +508,7 @@ fn calibrate_identified(
             used: false,
             error: e.clone(),
             identified: v.as_ref().map(|d| d.indices.clone()).unwrap_or_default(),
+            outliers: Vec::new(),
             rms_px: 0.0,
             camera_from_target: None,
         })
@@ -428,6 +519,7 @@ fn calibrate_identified(
         let vss: f64 = report.residuals.rows(at, n).iter().map(|r| r * r).sum();
         at += n;
         reports[v].used = true;
+        reports[v].outliers = outliers[k].clone();
         reports[v].rms_px = (vss / (n / 2) as f64).sqrt();
         reports[v].camera_from_target = Some(bundle.pose(x, k));
     }

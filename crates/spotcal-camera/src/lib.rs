@@ -20,7 +20,7 @@ mod zhang;
 
 pub use calibrate::{
     CalibrationConfig, CameraCalibration, CrossValidation, MIN_VIEWS, MODEL_GAIN, ModelChoice,
-    ViewReport, calibrate, calibrate_points,
+    OUTLIER_FLOOR_PX, OUTLIER_SIGMAS, ViewReport, calibrate, calibrate_points,
 };
 pub use error::{CameraError, Result};
 pub use model::DistortionModel;

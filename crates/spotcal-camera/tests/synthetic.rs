@@ -217,3 +217,49 @@ fn reported_sigma_matches_the_spread_and_the_bias_is_modelled() {
     let (mf, _) = stats(&z_naive[0]);
     assert!(mf.abs() > 3.0, "naive fx mean z {mf}");
 }
+
+/// Issue 15: 5 % of the centres displaced by 2-20 px. The intrinsics stay within 1.5 of
+/// their sigmas of the clean solve, and at least 95 % of the displaced centres are
+/// flagged.
+#[test]
+fn displaced_centres_are_flagged_and_do_not_move_the_camera() {
+    let cam = truth();
+    let target = target();
+    let mut rng = ChaCha8Rng::seed_from_u64(155);
+    let poses = poses(&mut rng, (10.0, 60.0));
+    let clean = views(&cam, &poses, &target, 0.01, &mut rng);
+    let mut dirty = clean.clone();
+    let mut displaced: Vec<(usize, usize)> = Vec::new();
+    for (v, (idx, px)) in dirty.iter_mut().enumerate() {
+        for k in 0..idx.len() {
+            if rng.random_range(0.0..1.0) < 0.05 {
+                let len = rng.random_range(2.0..20.0);
+                let angle: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                px[k] += nalgebra::Vector2::new(len * angle.cos(), len * angle.sin());
+                displaced.push((v, idx[k]));
+            }
+        }
+    }
+    let a = calibrate_points(&clean, &target, [W, H], &config()).unwrap();
+    let b = calibrate_points(&dirty, &target, [W, H], &config()).unwrap();
+    let flagged = displaced
+        .iter()
+        .filter(|(v, i)| b.views[*v].outliers.contains(i))
+        .count();
+    let false_flags: usize = b.views.iter().map(|v| v.outliers.len()).sum::<usize>() - flagged;
+    let (ka, kb) = (a.camera.intrinsics, b.camera.intrinsics);
+    let (da, db) = (
+        a.camera.distortion.to_opencv(),
+        b.camera.distortion.to_opencv(),
+    );
+    let ea = [ka.fu, ka.fv, ka.u0, ka.v0, da[0], da[1]];
+    let eb = [kb.fu, kb.fv, kb.u0, kb.v0, db[0], db[1]];
+    let sd = a.std();
+    let moved: Vec<f64> = (0..6).map(|i| (eb[i] - ea[i]) / sd[i]).collect();
+    eprintln!(
+        "{} displaced: {flagged} flagged, {false_flags} others flagged; moved {moved:.2?} sigma",
+        displaced.len()
+    );
+    assert!(flagged as f64 >= 0.95 * displaced.len() as f64);
+    assert!(moved.iter().all(|m| m.abs() <= 1.5), "{moved:?}");
+}

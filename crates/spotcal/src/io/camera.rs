@@ -119,7 +119,7 @@ pub fn camera_calibration_json(c: &CameraCalibration, images: &[String]) -> Valu
                 "used": v.used,
                 "points": v.identified.len(),
                 "rms_px": v.rms_px,
-                "outliers": [],
+                "outliers": v.outliers,
             });
             if let Some(p) = &v.camera_from_target {
                 e["camera_from_target"] = super::rigid_json(p);
