@@ -10,15 +10,38 @@ use nalgebra::{DMatrix, DVector, Isometry3, Point2, Translation3, UnitQuaternion
 use spotcal_geometry::lsq::Problem;
 
 use crate::model::{
-    CircleImage, DistortionModel, INTRINSIC_BASE, camera_of, circle_image_centre, distorted_centre,
+    CircleImage, DistortionModel, INTRINSIC_BASE, PlaneMap, camera_of, distorted_centre,
 };
 use crate::{CameraError, Result};
 
-/// One view's identified circles: target point indices and detected centres, px.
+/// One view's identified circles: target point indices, detected centres (px) and
+/// their standard deviations per axis (px; the residuals' weights are their inverses).
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct ViewData {
     pub(crate) indices: Vec<usize>,
     pub(crate) pixels: Vec<Point2<f64>>,
+    pub(crate) sigmas: Vec<f64>,
+}
+
+impl ViewData {
+    /// The view with only the points where `keep` holds.
+    pub(crate) fn filtered(&self, keep: &[bool]) -> Self {
+        let pick = |i: usize| keep[i];
+        Self {
+            indices: (0..self.indices.len())
+                .filter(|&i| pick(i))
+                .map(|i| self.indices[i])
+                .collect(),
+            pixels: (0..self.pixels.len())
+                .filter(|&i| pick(i))
+                .map(|i| self.pixels[i])
+                .collect(),
+            sigmas: (0..self.sigmas.len())
+                .filter(|&i| pick(i))
+                .map(|i| self.sigmas[i])
+                .collect(),
+        }
+    }
 }
 
 pub(crate) struct Bundle<'a> {
@@ -83,15 +106,15 @@ impl<'a> Bundle<'a> {
 
     /// The images (normalised, ideal) of view `view`'s circles at pose `pose`.
     fn centres(&self, view: usize, pose: &Isometry3<f64>) -> Result<Vec<CircleImage>> {
+        let map = PlaneMap::new(pose);
         self.views[view]
             .indices
             .iter()
             .map(|&i| {
-                circle_image_centre(pose, &self.points[i], self.radius).ok_or_else(|| {
-                    CameraError::Degenerate {
+                map.circle(&self.points[i], self.radius)
+                    .ok_or_else(|| CameraError::Degenerate {
                         reason: format!("view {view}: a circle is behind the camera"),
-                    }
-                })
+                    })
             })
             .collect()
     }
@@ -121,8 +144,11 @@ impl Problem for Bundle<'_> {
                 let q = cam
                     .intrinsics
                     .pixel_from_normalized(&distorted_centre(&cam.distortion, c));
-                out[o + 2 * k] = q.x - p.x;
-                out[o + 2 * k + 1] = q.y - p.y;
+                // Weighted by the centre's own noise: the views' noise differs (exposure,
+                // tilt, distance), and one pooled scale misstates each parameter's sigma.
+                let w = 1.0 / data.sigmas[k];
+                out[o + 2 * k] = w * (q.x - p.x);
+                out[o + 2 * k + 1] = w * (q.y - p.y);
             }
         }
         Ok(())
@@ -193,7 +219,12 @@ impl Problem for Bundle<'_> {
                     out[(o + 2 * k + 1, po + p)] = (qa.y - qb.y) / (2.0 * step);
                 }
             }
-            let _ = data;
+            for (k, sigma) in data.sigmas.iter().enumerate() {
+                let w = 1.0 / sigma;
+                for r in [o + 2 * k, o + 2 * k + 1] {
+                    out.row_mut(r).scale_mut(w);
+                }
+            }
         }
         Ok(())
     }

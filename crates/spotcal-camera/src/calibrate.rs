@@ -173,6 +173,16 @@ pub fn calibrate(
                 .map(|id| ViewData {
                     indices: id.matches.iter().map(|m| m.led).collect(),
                     pixels: id.matches.iter().map(|m| spots[m.spot].centre).collect(),
+                    sigmas: id
+                        .matches
+                        .iter()
+                        .map(|m| {
+                            spots[m.spot]
+                                .centre_std
+                                .map_or(config.fallback_sigma_px, |s| 0.5 * (s[0] + s[1]))
+                                .max(1e-4)
+                        })
+                        .collect(),
                 })
                 .map_err(|e| e.to_string()),
         );
@@ -202,6 +212,8 @@ pub fn calibrate_points(
         data.push(Ok(ViewData {
             indices: indices.clone(),
             pixels: pixels.clone(),
+            // Unknown noise: equal weights (the fit's scale comes from the residuals).
+            sigmas: vec![1.0; pixels.len()],
         }));
     }
     calibrate_identified(&data, target, image_size, config)
@@ -225,6 +237,24 @@ fn fit(
     fit_with(data, target, centre, scale, model, Loss::Squared)
 }
 
+/// Refit `model` from a previous solution of the same views (and model).
+fn refit(
+    data: &[ViewData],
+    target: &Target,
+    model: DistortionModel,
+    loss: Loss,
+    start: &nalgebra::DVector<f64>,
+) -> Result<Fit> {
+    let bundle = Bundle::new(data, &target.points, target.radius, model);
+    let report = LevenbergMarquardt::default()
+        .loss(loss)
+        .solve(&bundle, start.clone())?;
+    Ok(Fit {
+        x: report.params.clone(),
+        report,
+    })
+}
+
 fn fit_with(
     data: &[ViewData],
     target: &Target,
@@ -246,27 +276,17 @@ fn fit_with(
         .iter()
         .map(|hm| zhang::pose(hm, &kmat))
         .collect::<Result<_>>()?;
-    let lm = LevenbergMarquardt::default().loss(loss);
-    let pinhole = Bundle::new(
-        data,
-        &target.points,
-        target.radius,
-        DistortionModel::Pinhole,
-    );
-    let r0 = lm.solve(&pinhole, pinhole.pack(&k0, &poses))?;
-    if model == DistortionModel::Pinhole {
-        return Ok(Fit {
-            x: r0.params.clone(),
-            report: r0,
-        });
+    // The model straight from the closed form, its coefficients at 0 (a pinhole stage
+    // first took 32 iterations to fit what the distortion then undid).
+    let mut lm = LevenbergMarquardt::default().loss(loss);
+    if loss != Loss::Squared {
+        // The robust fit only finds the outliers: the plain fit after it converges.
+        lm = lm.step_tolerance(1e-6).cost_tolerance(1e-8);
     }
-    let start_poses: Vec<Isometry3<f64>> = (0..data.len())
-        .map(|v| pinhole.pose(&r0.params, v))
-        .collect();
     let bundle = Bundle::new(data, &target.points, target.radius, model);
-    let mut intrinsics: Vec<f64> = r0.params.as_slice()[..INTRINSIC_BASE].to_vec();
+    let mut intrinsics: Vec<f64> = k0.to_vec();
     intrinsics.extend(std::iter::repeat_n(0.0, model.coefficients().len()));
-    let report = lm.solve(&bundle, bundle.pack(&intrinsics, &start_poses))?;
+    let report = lm.solve(&bundle, bundle.pack(&intrinsics, &poses))?;
     Ok(Fit {
         x: report.params.clone(),
         report,
@@ -326,6 +346,9 @@ pub const OUTLIER_SIGMAS: f64 = 5.0;
 /// No centre within this distance of the model is an outlier, px.
 pub const OUTLIER_FLOOR_PX: f64 = 0.01;
 
+/// The cleaned views, the target indices removed per view, and the last fit's solution.
+type Rejection = (Vec<ViewData>, Vec<Vec<usize>>, nalgebra::DVector<f64>);
+
 /// Find and remove outlying centres: a fit with a Cauchy loss of scale 1 px (a
 /// displaced centre barely pulls it), then twice: the residuals' robust scale, the
 /// centres beyond [`OUTLIER_SIGMAS`] of it removed, a plain fit on the rest. Returns the
@@ -336,11 +359,24 @@ fn reject_outliers(
     centre: (f64, f64),
     scale: f64,
     model: DistortionModel,
-) -> Result<(Vec<ViewData>, Vec<Vec<usize>>)> {
+) -> Result<Rejection> {
     let mut clean: Vec<ViewData> = data.to_vec();
     let mut removed: Vec<Vec<usize>> = vec![Vec::new(); data.len()];
-    let mut f = fit_with(&clean, target, centre, scale, model, Loss::Cauchy(1.0))?;
+    // 1 px in the residuals' units (each in units of its centre's noise).
+    let unit = {
+        let v: Vec<f64> = data.iter().flat_map(|d| d.sigmas.iter().copied()).collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    let mut f = fit_with(
+        &clean,
+        target,
+        centre,
+        scale,
+        model,
+        Loss::Cauchy(1.0 / unit),
+    )?;
     for _ in 0..2 {
+        // Residual lengths in units of each centre's noise.
         let norms: Vec<f64> = f
             .report
             .residuals
@@ -348,17 +384,21 @@ fn reject_outliers(
             .chunks(2)
             .map(|r| (r[0] * r[0] + r[1] * r[1]).sqrt())
             .collect();
+        let point_sigmas: Vec<f64> = clean
+            .iter()
+            .flat_map(|v| v.sigmas.iter().copied())
+            .collect();
         let mut sorted = norms.clone();
         sorted.sort_by(f64::total_cmp);
         let sigma = sorted[sorted.len() / 2] / (2.0 * std::f64::consts::LN_2).sqrt();
         // Never below 0.01 px: a centre that close fits, whatever the others do (on
         // noise-free data the residuals are the model's own 1e-6 px).
-        let limit = (OUTLIER_SIGMAS * sigma).max(OUTLIER_FLOOR_PX);
+        let limit = |i: usize| (OUTLIER_SIGMAS * sigma).max(OUTLIER_FLOOR_PX / point_sigmas[i]);
         let mut at = 0;
         let mut any = false;
         for (v, view) in clean.iter_mut().enumerate() {
             let n = view.indices.len();
-            let keep: Vec<bool> = norms[at..at + n].iter().map(|&r| r <= limit).collect();
+            let keep: Vec<bool> = (at..at + n).map(|i| norms[i] <= limit(i)).collect();
             at += n;
             // A view keeps at least the points a homography needs (else it is all
             // outliers, and the pose's fit says nothing).
@@ -367,25 +407,20 @@ fn reject_outliers(
             }
             if keep.iter().any(|&k| !k) {
                 any = true;
-                let mut indices = Vec::with_capacity(n);
-                let mut pixels = Vec::with_capacity(n);
                 for (k, &ok) in keep.iter().enumerate() {
-                    if ok {
-                        indices.push(view.indices[k]);
-                        pixels.push(view.pixels[k]);
-                    } else {
+                    if !ok {
                         removed[v].push(view.indices[k]);
                     }
                 }
-                *view = ViewData { indices, pixels };
+                *view = view.filtered(&keep);
             }
         }
         if !any {
             break;
         }
-        f = fit(&clean, target, centre, scale, model)?;
+        f = refit(&clean, target, model, Loss::Squared, &f.x)?;
     }
-    Ok((clean, removed))
+    Ok((clean, removed, f.x))
 }
 
 /// A more complex model is chosen only when it lowers the held-out RMS by this fraction:
@@ -440,7 +475,63 @@ fn calibrate_identified(
         ModelChoice::Fixed(m) => m,
         ModelChoice::Auto => DistortionModel::K1K2,
     };
-    let (data, outliers) = reject_outliers(&data, target, centre, scale, rejection_model)?;
+    // Outliers are found at equal weights (the median centre noise): on real photos the
+    // centres' own noise is a fraction of what the model leaves (the print, the lens).
+    let mut all_sigmas: Vec<f64> = data.iter().flat_map(|d| d.sigmas.iter().copied()).collect();
+    all_sigmas.sort_by(f64::total_cmp);
+    let median_sigma = all_sigmas[all_sigmas.len() / 2];
+    let equal: Vec<ViewData> = data
+        .iter()
+        .map(|d| ViewData {
+            sigmas: vec![median_sigma; d.sigmas.len()],
+            ..d.clone()
+        })
+        .collect();
+    let (clean, outliers, robust_x) =
+        reject_outliers(&equal, target, centre, scale, rejection_model)?;
+    // Each centre's weight: its own noise plus the model error the equal-weight fit
+    // leaves beyond the centres' noise, `sigma_i^2 + max(0, s^2 - mean sigma^2)`.
+    let plain = refit(&clean, target, rejection_model, Loss::Squared, &robust_x)?;
+    let dof = (plain.report.residuals.len() as f64 - plain.x.len() as f64).max(1.0);
+    let s2 = plain
+        .report
+        .residuals
+        .iter()
+        .map(|r| (r * median_sigma).powi(2))
+        .sum::<f64>()
+        / dof;
+    let data: Vec<ViewData> = clean
+        .iter()
+        .zip(&data)
+        .map(|(c, d)| {
+            let own: Vec<f64> = c
+                .indices
+                .iter()
+                .map(|i| {
+                    d.indices
+                        .iter()
+                        .position(|j| j == i)
+                        .map_or(median_sigma, |k| d.sigmas[k])
+                })
+                .collect();
+            ViewData {
+                sigmas: own.iter().map(|s| s * s).collect(),
+                ..c.clone()
+            }
+        })
+        .collect();
+    let mean_own2 = {
+        let v: Vec<f64> = data.iter().flat_map(|d| d.sigmas.iter().copied()).collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    let model2 = (s2 - mean_own2).max(0.0);
+    let data: Vec<ViewData> = data
+        .into_iter()
+        .map(|d| ViewData {
+            sigmas: d.sigmas.iter().map(|v2| (v2 + model2).sqrt()).collect(),
+            ..d
+        })
+        .collect();
     // The model: given, or the one that predicts held-out views best.
     let (model, cross_validation, candidates) = match config.model {
         ModelChoice::Fixed(m) => {
@@ -479,7 +570,12 @@ fn calibrate_identified(
             (best.model, Some(best), all)
         }
     };
-    let Fit { x, report } = fit(&data, target, centre, scale, model)?;
+    // From the equal-weight solution when it is of this model (a few iterations).
+    let Fit { x, report } = if model == rejection_model {
+        refit(&data, target, model, Loss::Squared, &plain.x)?
+    } else {
+        fit(&data, target, centre, scale, model)?
+    };
     let bundle = Bundle::new(&data, &target.points, target.radius, model);
     let x = &x;
     let camera = camera_of(x.as_slice(), model)?.with_image_size(w, h);
@@ -500,7 +596,18 @@ fn calibrate_identified(
     });
     let covariance = &fit_covariance * inflation;
     let points: usize = data.iter().map(|d| d.indices.len()).sum();
-    let ss: f64 = report.residuals.iter().map(|r| r * r).sum();
+    // The residuals in px (the fit's are in units of each centre's noise).
+    let sigma_rows: Vec<f64> = data
+        .iter()
+        .flat_map(|d| d.sigmas.iter().flat_map(|s| [*s, *s]))
+        .collect();
+    let px: Vec<f64> = report
+        .residuals
+        .iter()
+        .zip(&sigma_rows)
+        .map(|(r, s)| r * s)
+        .collect();
+    let ss: f64 = px.iter().map(|r| r * r).sum();
     let mut reports: Vec<ViewReport> = views
         .iter()
         .zip(&errors)
@@ -516,7 +623,7 @@ fn calibrate_identified(
     let mut at = 0;
     for (k, &v) in used.iter().enumerate() {
         let n = 2 * data[k].indices.len();
-        let vss: f64 = report.residuals.rows(at, n).iter().map(|r| r * r).sum();
+        let vss: f64 = px[at..at + n].iter().map(|r| r * r).sum();
         at += n;
         reports[v].used = true;
         reports[v].outliers = outliers[k].clone();

@@ -112,42 +112,57 @@ pub(crate) fn circle_image_centre(
     x: &Point2<f64>,
     r: f64,
 ) -> Option<CircleImage> {
-    let rot = camera_from_target.rotation.to_rotation_matrix();
-    let m = rot.matrix();
-    let t = camera_from_target.translation.vector;
-    let g = Matrix3::from_columns(&[m.column(0).into_owned(), m.column(1).into_owned(), t]);
-    if r == 0.0 {
-        let p = g * Vector3::new(x.x, x.y, 1.0);
-        return (p.z > 0.0).then(|| CircleImage {
-            centre: Point2::new(p.x / p.z, p.y / p.z),
-            shape: Matrix2::zeros(),
-        });
+    PlaneMap::new(camera_from_target).circle(x, r)
+}
+
+/// A pose as the map `G = [r1 r2 t]` from the target plane to normalised image
+/// coordinates, made once for all of a view's circles.
+pub(crate) struct PlaneMap {
+    g: Matrix3<f64>,
+}
+
+impl PlaneMap {
+    pub(crate) fn new(camera_from_target: &Isometry3<f64>) -> Self {
+        let rot = camera_from_target.rotation.to_rotation_matrix();
+        let m = rot.matrix();
+        let t = camera_from_target.translation.vector;
+        Self {
+            g: Matrix3::from_columns(&[m.column(0).into_owned(), m.column(1).into_owned(), t]),
+        }
     }
-    let q = Matrix3::new(
-        1.0,
-        0.0,
-        -x.x,
-        0.0,
-        1.0,
-        -x.y,
-        -x.x,
-        -x.y,
-        x.x * x.x + x.y * x.y - r * r,
-    );
-    let gi = g.try_inverse()?;
-    let c = gi.transpose() * q * gi;
-    let a = Matrix2::new(c[(0, 0)], c[(0, 1)], c[(1, 0)], c[(1, 1)]);
-    let centre = -(a.try_inverse()? * Vector2::new(c[(0, 2)], c[(1, 2)]));
-    // (x - c)^T A (x - c) + f(c) = 0 on the outline, f(c) < 0 inside: M = A / -f(c).
-    let f = (centre.transpose() * a * centre)[0]
-        + 2.0 * (c[(0, 2)] * centre.x + c[(1, 2)] * centre.y)
-        + c[(2, 2)];
-    let shape = a.try_inverse()? * -f;
-    // In front of the camera: the circle's centre maps to positive depth.
-    let depth = (g * Vector3::new(x.x, x.y, 1.0)).z;
-    (depth > 0.0 && centre.iter().all(|v| v.is_finite()) && shape.iter().all(|v| v.is_finite()))
-        .then(|| CircleImage {
-            centre: Point2::from(centre),
-            shape,
+
+    /// The image of the circle of radius `r` at `x`: with the circle's dual conic
+    /// `C* = [[a^2 - r^2, ab, a], [ab, b^2 - r^2, b], [a, b, 1]]`, the image's is
+    /// `D = G C* G^T`, whose normalised last column is the ellipse's centre `c` and whose
+    /// upper block gives its shape, `S = c c^T - D[..2, ..2] / D[2][2]`.
+    pub(crate) fn circle(&self, x: &Point2<f64>, r: f64) -> Option<CircleImage> {
+        let g = &self.g;
+        let depth = g[(2, 0)] * x.x + g[(2, 1)] * x.y + g[(2, 2)];
+        if !(depth > 0.0) {
+            return None;
+        }
+        if r == 0.0 {
+            let p = g * Vector3::new(x.x, x.y, 1.0);
+            return Some(CircleImage {
+                centre: Point2::new(p.x / p.z, p.y / p.z),
+                shape: Matrix2::zeros(),
+            });
+        }
+        let (a, b) = (x.x, x.y);
+        let cstar = Matrix3::new(a * a - r * r, a * b, a, a * b, b * b - r * r, b, a, b, 1.0);
+        let d = g * cstar * g.transpose();
+        let w = d[(2, 2)];
+        if !(w.abs() > 0.0) {
+            return None;
+        }
+        let c = Vector2::new(d[(0, 2)] / w, d[(1, 2)] / w);
+        let shape =
+            c * c.transpose() - Matrix2::new(d[(0, 0)], d[(0, 1)], d[(1, 0)], d[(1, 1)]) / w;
+        (c.iter().all(|v| v.is_finite()) && shape.iter().all(|v| v.is_finite())).then(|| {
+            CircleImage {
+                centre: Point2::from(c),
+                shape,
+            }
         })
+    }
 }

@@ -68,6 +68,12 @@ fn visp_circle_grid_calibrates_like_opencv_or_better() {
         // Issue 15: 36 of 36 circles in 5 of 5 photos; RMS at OpenCV's level or below;
         // the focal lengths within 1.6 px of OpenCV's, the principal point within 0.7 px.
         assert!(cal.views.iter().all(|v| v.used && v.identified.len() == 36));
+        // No centre of these photos is an outlier.
+        assert!(
+            cal.views.iter().all(|v| v.outliers.is_empty()),
+            "{:?}",
+            cal.views
+        );
         assert!(
             cal.rms_px <= rms_anchor,
             "{}: rms {}",

@@ -1,0 +1,28 @@
+#![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
+//! `camera/calibrate_15x70`: `calibrate_points` on 15 views of 70 circles (k1 k2, no
+//! cross-validation): Zhang's closed form, the outlier pass and the bundle adjustments.
+//! OpenCV's `calibrateCamera` on the same points: `tools/opencv_baseline/
+//! calibrate_baseline.py` on the output of `cargo run --release -p spotcal-camera
+//! --example dump_points`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use spotcal_camera::{CalibrationConfig, DistortionModel, Target, calibrate_points};
+
+#[path = "support/data.rs"]
+mod data;
+
+fn bench(c: &mut Criterion) {
+    let (points, radius, views) = data::data();
+    let mut target = Target::circle_grid(7, 10, 25.0, 7.0).unwrap();
+    target.points = points;
+    target.radius = radius;
+    let config = CalibrationConfig::default()
+        .model(DistortionModel::K1K2)
+        .cross_validate(false);
+    c.bench_function("camera/calibrate_15x70", |b| {
+        b.iter(|| calibrate_points(&views, &target, [data::W, data::H], &config).unwrap())
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
