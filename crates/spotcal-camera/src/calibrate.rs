@@ -91,6 +91,10 @@ pub struct ViewReport {
     pub rms_px: f64,
     /// The target's pose in the camera frame.
     pub camera_from_target: Option<Isometry3<f64>>,
+    /// Covariance (6 x 6) of the pose: its rotation vector (rad), then its translation
+    /// (mm), the camera's uncertainty included (the fit's joint covariance, scaled as
+    /// [`CameraCalibration::covariance`]).
+    pub pose_covariance: Option<nalgebra::Matrix6<f64>>,
 }
 
 /// A camera calibration.
@@ -618,6 +622,7 @@ fn calibrate_identified(
             outliers: Vec::new(),
             rms_px: 0.0,
             camera_from_target: None,
+            pose_covariance: None,
         })
         .collect();
     let mut at = 0;
@@ -629,6 +634,10 @@ fn calibrate_identified(
         reports[v].outliers = outliers[k].clone();
         reports[v].rms_px = (vss / (n / 2) as f64).sqrt();
         reports[v].camera_from_target = Some(bundle.pose(x, k));
+        let o = ni + 6 * k;
+        reports[v].pose_covariance = Some(nalgebra::Matrix6::from_fn(|r, c| {
+            inflation * full[(o + r, o + c)]
+        }));
     }
     Ok(CameraCalibration {
         camera,

@@ -178,10 +178,18 @@ fn reported_sigma_matches_the_spread_and_the_bias_is_modelled() {
     let mut rng = ChaCha8Rng::seed_from_u64(1515);
     let trials = 40;
     let (mut z, mut z_naive) = (vec![Vec::new(); 6], vec![Vec::new(); 6]);
+    let mut z_pose = vec![Vec::new(); 3];
     for _ in 0..trials {
         let poses = poses(&mut rng, (10.0, 60.0));
         let data = views(&cam, &poses, &target, 0.01, &mut rng);
         let cal = calibrate_points(&data, &target, [W, H], &config()).unwrap();
+        // The first view's translation against its reported sigma.
+        let v0 = &cal.views[0];
+        let (est, cov) = (v0.camera_from_target.unwrap(), v0.pose_covariance.unwrap());
+        for a in 0..3 {
+            let e = est.translation.vector[a] - poses[0].translation.vector[a];
+            z_pose[a].push(e / cov[(3 + a, 3 + a)].sqrt());
+        }
         let mut naive_target = target.clone();
         naive_target.radius = 0.0;
         let naive = calibrate_points(&data, &naive_target, [W, H], &config()).unwrap();
@@ -212,6 +220,14 @@ fn reported_sigma_matches_the_spread_and_the_bias_is_modelled() {
         // normals lies within +-0.31 with 95 %, their RMS in 0.78-1.21).
         assert!(m.abs() <= 0.5, "{}: mean z {m}", names[i]);
         assert!((0.75..=1.25).contains(&r), "{}: RMS z {r}", names[i]);
+    }
+    for (a, zs) in z_pose.iter().enumerate() {
+        let (m, r) = stats(zs);
+        eprintln!("view 0 translation {a}: mean z {m:+.2}, RMS z {r:.2}");
+        assert!(
+            m.abs() <= 0.5 && (0.75..=1.25).contains(&r),
+            "translation {a}: {m} {r}"
+        );
     }
     // The naive fit is biased by several of its own sigmas in the focal length.
     let (mf, _) = stats(&z_naive[0]);

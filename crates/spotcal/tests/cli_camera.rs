@@ -71,6 +71,7 @@ fn calibrates_the_visp_photos_in_every_format() {
         assert_eq!(view["used"], true);
         assert_eq!(view["points"], 36);
         assert!(view["camera_from_target"]["rotation"].is_array());
+        assert!(view["std"]["translation"][2].as_f64().unwrap() > 0.0);
     }
     assert!(v["cross_validation"]["heldout_rms_px"].as_f64().unwrap() > 0.0);
     // The output is an intrinsics file; so are the YAML forms.

@@ -124,6 +124,10 @@ pub fn camera_calibration_json(c: &CameraCalibration, images: &[String]) -> Valu
             if let Some(p) = &v.camera_from_target {
                 e["camera_from_target"] = super::rigid_json(p);
             }
+            if let Some(c) = &v.pose_covariance {
+                let sd: Vec<f64> = (0..6).map(|i| c[(i, i)].max(0.0).sqrt()).collect();
+                e["std"] = json!({"rotation_rad": &sd[..3], "translation": &sd[3..]});
+            }
             if let Some(err) = &v.error {
                 e["error"] = json!(err);
             }
