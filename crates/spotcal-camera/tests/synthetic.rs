@@ -279,3 +279,36 @@ fn displaced_centres_are_flagged_and_do_not_move_the_camera() {
     assert!(flagged as f64 >= 0.95 * displaced.len() as f64);
     assert!(moved.iter().all(|m| m.abs() <= 1.5), "{moved:?}");
 }
+
+/// Partial views: in every other view only the circles of the grid's left half (or its
+/// top rows) are seen, as when the target runs off the image. Every view is used and the
+/// camera stays within its sigmas.
+#[test]
+fn partial_views_are_used() {
+    let cam = truth();
+    let target = target();
+    let mut rng = ChaCha8Rng::seed_from_u64(1516);
+    let poses = poses(&mut rng, (10.0, 60.0));
+    let mut data = views(&cam, &poses, &target, 0.01, &mut rng);
+    for (v, (idx, px)) in data.iter_mut().enumerate() {
+        if v % 2 == 1 {
+            let keep: Vec<bool> = idx
+                .iter()
+                .map(|&i| if v % 4 == 1 { i % 10 < 5 } else { i / 10 < 3 })
+                .collect();
+            let mut k = keep.iter();
+            px.retain(|_| *k.next().unwrap());
+            let mut k = keep.iter();
+            idx.retain(|_| *k.next().unwrap());
+        }
+    }
+    let cal = calibrate_points(&data, &target, [W, H], &config()).unwrap();
+    assert!(cal.views.iter().all(|v| v.used));
+    let k = cal.camera.intrinsics;
+    let sd = cal.std();
+    let err = [k.fu - 1100.0, k.fv - 1100.0, k.u0 - 641.3, k.v0 - 478.2];
+    eprintln!("partial views: errors {err:.4?} px, sigma {:.4?}", &sd[..4]);
+    for (e, s) in err.iter().zip(&sd) {
+        assert!(e.abs() < 4.0 * s, "{e} vs {s}");
+    }
+}
