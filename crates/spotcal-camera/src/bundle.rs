@@ -1,6 +1,6 @@
 //! The bundle adjustment: intrinsics, distortion and every view's pose fitted to the
 //! detected circle centres, each modelled as the centre of its circle's image
-//! ([`crate::model::circle_image_centre`]), so that the perspective bias of blob centres
+//! (`crate::model::PlaneMap::circle`), so that the perspective bias of blob centres
 //! is part of the model instead of an error (Heikkilä 2000 models it the same way).
 //! Levenberg-Marquardt (`spotcal_geometry::lsq`); the intrinsic columns of the Jacobian
 //! are analytic, each pose's six by central differences on its own view's points.

@@ -102,21 +102,11 @@ pub(crate) fn distorted_centre(d: &Distortion, image: &CircleImage) -> Point2<f6
     base + (j * s * g) / 4.0 + second / 8.0
 }
 
-/// The centre of the image of the circle of radius `r` at `x` (target plane, z = 0) in
-/// normalised ideal coordinates, for the pose `camera_from_target`: the centre of the
-/// conic `G^-T Q G^-1`, `G = [r1 r2 t]`. (The image of the circle's centre is off it by
-/// about `(r / Z)^2 sin(2 tilt) / 2`: the perspective bias of blob centres that OpenCV's
-/// calibration from circle grids carries, issue #7312.) `r = 0`: the point's image.
-pub(crate) fn circle_image_centre(
-    camera_from_target: &Isometry3<f64>,
-    x: &Point2<f64>,
-    r: f64,
-) -> Option<CircleImage> {
-    PlaneMap::new(camera_from_target).circle(x, r)
-}
-
 /// A pose as the map `G = [r1 r2 t]` from the target plane to normalised image
-/// coordinates, made once for all of a view's circles.
+/// coordinates, made once for all of a view's circles. A circle's image centre is the
+/// centre of the conic `G^-T Q G^-1`, not the image of the circle's centre (off it by
+/// about `(r / Z)^2 sin(2 tilt) / 2`: the perspective bias of blob centres that OpenCV's
+/// calibration from circle grids carries, issue #7312).
 pub(crate) struct PlaneMap {
     g: Matrix3<f64>,
 }

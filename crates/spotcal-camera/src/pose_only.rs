@@ -6,7 +6,7 @@ use spotcal_geometry::homography::harker;
 use spotcal_geometry::lsq::{LevenbergMarquardt, Problem};
 
 use crate::bundle::ViewData;
-use crate::model::{circle_image_centre, distorted_centre};
+use crate::model::{PlaneMap, distorted_centre};
 use crate::target::Target;
 use crate::{CameraError, Result, zhang};
 
@@ -25,12 +25,13 @@ impl PoseOnly<'_> {
     }
 
     fn predicted(&self, x: &DVector<f64>) -> Result<Vec<Point2<f64>>> {
-        let pose = Self::pose(x);
+        let map = PlaneMap::new(&Self::pose(x));
         self.view
             .indices
             .iter()
             .map(|&i| {
-                let c = circle_image_centre(&pose, &self.target.points[i], self.target.radius)
+                let c = map
+                    .circle(&self.target.points[i], self.target.radius)
                     .ok_or_else(|| CameraError::Degenerate {
                         reason: "a held-out circle is behind the camera".into(),
                     })?;

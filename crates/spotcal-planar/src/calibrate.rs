@@ -174,7 +174,7 @@ pub fn calibrate(
     pose: PlanarPose,
     config: &CalibrationConfig,
 ) -> Result<Calibration> {
-    fit_views(&[CalibrationView { spots, pose }], layout, config)
+    calibrate_views(&[CalibrationView { spots, pose }], layout, config)
 }
 
 /// One calibration image: its spots and the EE's known pose in FF.
@@ -197,71 +197,6 @@ pub struct ViewReport {
     /// RMS distance between its LEDs' centres and their positions predicted by the
     /// calibration, px.
     pub rms_px: f64,
-}
-
-/// Calibrate from several images of the plate, each at its known pose (beyond the paper:
-/// the pooled LEDs determine the map better than one image's, and poses spread over the
-/// workspace constrain its perspective part). Each image is identified on its own; a
-/// symmetric layout's images are then labelled so that they fit one map, which known
-/// poses allow only for the true labelling unless every relative pose commutes with the
-/// symmetry (the result's `ambiguous` says which). The map is then fitted to every image's LEDs
-/// at once by the configured method, and an image whose LEDs do not fit the map the
-/// others make (a wrong pose, or lens distortion the map cannot absorb) is refused
-/// rather than averaged in. `pose` of the result is the first image's.
-///
-/// # Errors
-/// [`PlanarError::InView`] names the image (its index) where one failed; no images is
-/// [`PlanarError::NotEnoughLeds`].
-///
-/// # Example
-///
-/// ```
-/// use spotcal_planar::{CalibrationConfig, CalibrationView, Led, LedLayout, PlanarPose};
-/// use spotcal_planar::{calibrate_views, measure};
-/// use spotcal_planar::nalgebra::{Matrix3, Point2};
-/// use spotcal_render::{PlaneDisc, SpotScene, render};
-/// use spotcal_spots::{Detector, DetectorConfig, FrameView, Spot};
-/// use rand::SeedableRng;
-///
-/// let leds = [(0.0, 0.0), (50.0, 5.0), (10.0, 40.0), (45.0, 62.0), (-30.0, 35.0), (70.0, 38.0)]
-///     .iter()
-///     .enumerate()
-///     .map(|(i, &(x, y))| Led { id: format!("V{}", i + 1), position: Point2::new(x, y) })
-///     .collect();
-/// let layout = LedLayout::new(3.0, leds)?;
-/// let image_from_ff = Matrix3::new(2.5, 0.1, 400.0, -0.05, 2.4, -1350.0, 0.0, 0.0002, 1.0);
-/// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-/// let mut shoot = |pose: &PlanarPose| -> Vec<Spot> {
-///     let mut scene = SpotScene::new(1024, 768).image_from_plane(image_from_ff);
-///     for l in layout.leds() {
-///         let centre = pose.apply(&l.position);
-///         scene = scene.plane_disc(PlaneDisc { centre, radius: 3.0, amplitude: 200.0 });
-///     }
-///     let px: Vec<u8> = render(&scene, &mut rng).unwrap().iter().map(|&v| v as u8).collect();
-///     let view = FrameView::new(&px, 1024, 768).unwrap();
-///     Detector::new(DetectorConfig::default()).unwrap().detect_view(&view).unwrap()
-/// };
-///
-/// // Three calibration images at known poses.
-/// let poses = [(0.0, 690.0, 0.0), (-40.0, 700.0, 0.6), (35.0, 680.0, -0.4)]
-///     .map(|(a, b, phi)| PlanarPose::new(a, b, phi).unwrap());
-/// let spots: Vec<Vec<Spot>> = poses.iter().map(&mut shoot).collect();
-/// let views: Vec<CalibrationView> =
-///     spots.iter().zip(&poses).map(|(s, &pose)| CalibrationView { spots: s, pose }).collect();
-/// let cal = calibrate_views(&views, &layout, &CalibrationConfig::default())?;
-/// assert_eq!(cal.views.len(), 3);
-///
-/// let truth = PlanarPose::new(-12.5, 701.0, 0.25)?;
-/// let m = measure(&shoot(&truth), &cal, 0.01)?;
-/// assert!((m.pose.a - truth.a).abs() < 5.0 * m.std()[0]);
-/// # Ok::<(), spotcal_planar::PlanarError>(())
-/// ```
-pub fn calibrate_views(
-    views: &[CalibrationView<'_>],
-    layout: &LedLayout,
-    config: &CalibrationConfig,
-) -> Result<Calibration> {
-    fit_views(views, layout, config)
 }
 
 /// An image's identified LEDs.
@@ -492,7 +427,64 @@ fn centre_ml(
 /// RMS of n >= 4 centres at their noise exceeds 5 sigma with probability below 1e-12.
 const VIEW_CONSISTENCY: f64 = 5.0;
 
-fn fit_views(
+/// Calibrate from several images of the plate, each at its known pose (beyond the paper:
+/// the pooled LEDs determine the map better than one image's, and poses spread over the
+/// workspace constrain its perspective part). Each image is identified on its own; a
+/// symmetric layout's images are then labelled so that they fit one map, which known
+/// poses allow only for the true labelling unless every relative pose commutes with the
+/// symmetry (the result's `ambiguous` says which). The map is then fitted to every image's LEDs
+/// at once by the configured method, and an image whose LEDs do not fit the map the
+/// others make (a wrong pose, or lens distortion the map cannot absorb) is refused
+/// rather than averaged in. `pose` of the result is the first image's.
+///
+/// # Errors
+/// [`PlanarError::InView`] names the image (its index) where one failed; no images is
+/// [`PlanarError::NotEnoughLeds`].
+///
+/// # Example
+///
+/// ```
+/// use spotcal_planar::{CalibrationConfig, CalibrationView, Led, LedLayout, PlanarPose};
+/// use spotcal_planar::{calibrate_views, measure};
+/// use spotcal_planar::nalgebra::{Matrix3, Point2};
+/// use spotcal_render::{PlaneDisc, SpotScene, render};
+/// use spotcal_spots::{Detector, DetectorConfig, FrameView, Spot};
+/// use rand::SeedableRng;
+///
+/// let leds = [(0.0, 0.0), (50.0, 5.0), (10.0, 40.0), (45.0, 62.0), (-30.0, 35.0), (70.0, 38.0)]
+///     .iter()
+///     .enumerate()
+///     .map(|(i, &(x, y))| Led { id: format!("V{}", i + 1), position: Point2::new(x, y) })
+///     .collect();
+/// let layout = LedLayout::new(3.0, leds)?;
+/// let image_from_ff = Matrix3::new(2.5, 0.1, 400.0, -0.05, 2.4, -1350.0, 0.0, 0.0002, 1.0);
+/// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+/// let mut shoot = |pose: &PlanarPose| -> Vec<Spot> {
+///     let mut scene = SpotScene::new(1024, 768).image_from_plane(image_from_ff);
+///     for l in layout.leds() {
+///         let centre = pose.apply(&l.position);
+///         scene = scene.plane_disc(PlaneDisc { centre, radius: 3.0, amplitude: 200.0 });
+///     }
+///     let px: Vec<u8> = render(&scene, &mut rng).unwrap().iter().map(|&v| v as u8).collect();
+///     let view = FrameView::new(&px, 1024, 768).unwrap();
+///     Detector::new(DetectorConfig::default()).unwrap().detect_view(&view).unwrap()
+/// };
+///
+/// // Three calibration images at known poses.
+/// let poses = [(0.0, 690.0, 0.0), (-40.0, 700.0, 0.6), (35.0, 680.0, -0.4)]
+///     .map(|(a, b, phi)| PlanarPose::new(a, b, phi).unwrap());
+/// let spots: Vec<Vec<Spot>> = poses.iter().map(&mut shoot).collect();
+/// let views: Vec<CalibrationView> =
+///     spots.iter().zip(&poses).map(|(s, &pose)| CalibrationView { spots: s, pose }).collect();
+/// let cal = calibrate_views(&views, &layout, &CalibrationConfig::default())?;
+/// assert_eq!(cal.views.len(), 3);
+///
+/// let truth = PlanarPose::new(-12.5, 701.0, 0.25)?;
+/// let m = measure(&shoot(&truth), &cal, 0.01)?;
+/// assert!((m.pose.a - truth.a).abs() < 5.0 * m.std()[0]);
+/// # Ok::<(), spotcal_planar::PlanarError>(())
+/// ```
+pub fn calibrate_views(
     views: &[CalibrationView<'_>],
     layout: &LedLayout,
     config: &CalibrationConfig,

@@ -110,9 +110,9 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
     };
     let refs: Vec<&[Spot]> = spots.iter().map(Vec::as_slice).collect();
     let cal = calibrate(&refs, &target, size, &config).map_err(|e| match e {
-        CameraError::NotEnoughViews { .. } | CameraError::Degenerate { .. } => Failure::Input(
-            format!("{e} (views without a verified target: {})", a.images.len()),
-        ),
+        CameraError::NotEnoughViews { .. } | CameraError::Degenerate { .. } => {
+            Failure::Input(e.to_string())
+        }
         e => Failure::Compute(e.to_string()),
     })?;
     let names: Vec<String> = a.images.iter().map(|p| p.display().to_string()).collect();
