@@ -1,17 +1,17 @@
 //! The calibration: targets identified in every view (verified, `spotcal_planar::
 //! identify`), Zhang's closed form, then the bundle adjustment on bias-free features.
 
-use nalgebra::{DMatrix, Isometry3, Point2};
+use nalgebra::{DMatrix, Isometry3, Point2, Vector2};
 use spotcal_geometry::camera::Camera;
 use spotcal_geometry::homography::harker;
-use spotcal_geometry::lsq::{LevenbergMarquardt, Loss};
+use spotcal_geometry::lsq::Loss;
 use spotcal_planar::identify::{self, IdentifyConfig, Observation};
 use spotcal_spots::Spot;
 
 use crate::bundle::{Bundle, ViewData};
 use crate::model::{DistortionModel, INTRINSIC_BASE, camera_of};
 use crate::target::Target;
-use crate::{CameraError, Result, zhang};
+use crate::{CameraError, Result, solver, zhang};
 
 /// Which distortion model is fitted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -85,8 +85,17 @@ pub struct ViewReport {
     pub error: Option<String>,
     /// The target's circles identified in it (indices into [`Target::points`]).
     pub identified: Vec<usize>,
+    /// The detected centres of [`Self::identified`], in the same order, px.
+    pub centres: Vec<Point2<f64>>,
+    /// Per identified circle (outliers included), its detected centre minus the
+    /// calibrated model's, px; empty when the view was not used.
+    pub residuals_px: Vec<Vector2<f64>>,
     /// Those of them left out as outliers (beyond [`OUTLIER_SIGMAS`] robust sigmas).
     pub outliers: Vec<usize>,
+    /// The view was identified but left out whole: its residuals are beyond
+    /// [`VIEW_OUTLIER_RATIO`] times the views' median (a moved lens, a bent target, a
+    /// different camera).
+    pub outlier_view: bool,
     /// RMS distance between the detected centres and the model's, px.
     pub rms_px: f64,
     /// The target's pose in the camera frame.
@@ -119,6 +128,8 @@ pub struct CameraCalibration {
     pub variance_inflation: f64,
     /// Per view, in the order given.
     pub views: Vec<ViewReport>,
+    /// Iterations of the final bundle adjustment (Levenberg-Marquardt steps).
+    pub iterations: usize,
     /// The fitted model's leave-one-view-out cross-validation, when run.
     pub cross_validation: Option<CrossValidation>,
     /// With [`ModelChoice::Auto`]: every model's cross-validation, simplest first.
@@ -226,7 +237,7 @@ pub fn calibrate_points(
 /// A fitted model: the parameter vector and the solver's report.
 struct Fit {
     x: nalgebra::DVector<f64>,
-    report: spotcal_geometry::lsq::Report,
+    report: solver::Report,
 }
 
 /// Fit `model` to `data` from Zhang's closed form (pinhole first: the closed form knows
@@ -250,9 +261,7 @@ fn refit(
     start: &nalgebra::DVector<f64>,
 ) -> Result<Fit> {
     let bundle = Bundle::new(data, &target.points, target.radius, model);
-    let report = LevenbergMarquardt::default()
-        .loss(loss)
-        .solve(&bundle, start.clone())?;
+    let report = solver::solve(&bundle, start.clone(), &solver::Options::new(loss))?;
     Ok(Fit {
         x: report.params.clone(),
         report,
@@ -282,15 +291,15 @@ fn fit_with(
         .collect::<Result<_>>()?;
     // The model straight from the closed form, its coefficients at 0 (a pinhole stage
     // first took 32 iterations to fit what the distortion then undid).
-    let mut lm = LevenbergMarquardt::default().loss(loss);
+    let mut options = solver::Options::new(loss);
     if loss != Loss::Squared {
         // The robust fit only finds the outliers: the plain fit after it converges.
-        lm = lm.step_tolerance(1e-6).cost_tolerance(1e-8);
+        options.tolerance = 1e-2;
     }
     let bundle = Bundle::new(data, &target.points, target.radius, model);
     let mut intrinsics: Vec<f64> = k0.to_vec();
     intrinsics.extend(std::iter::repeat_n(0.0, model.coefficients().len()));
-    let report = lm.solve(&bundle, bundle.pack(&intrinsics, &poses))?;
+    let report = solver::solve(&bundle, bundle.pack(&intrinsics, &poses), &options)?;
     Ok(Fit {
         x: report.params.clone(),
         report,
@@ -350,13 +359,45 @@ pub const OUTLIER_SIGMAS: f64 = 5.0;
 /// No centre within this distance of the model is an outlier, px.
 pub const OUTLIER_FLOOR_PX: f64 = 0.01;
 
-/// The cleaned views, the target indices removed per view, and the last fit's solution.
-type Rejection = (Vec<ViewData>, Vec<Vec<usize>>, nalgebra::DVector<f64>);
+/// A view is an outlier when the median length of its residuals exceeds this many times
+/// the median over the views (with equal weights): the views of one camera differ by
+/// their noise (1.5x on ViSP's photos, 2x on renders at 0.5-1 DN), a view through a
+/// moved lens or of a bent target by far more.
+pub const VIEW_OUTLIER_RATIO: f64 = 4.0;
 
-/// Find and remove outlying centres: a fit with a Cauchy loss of scale 1 px (a
-/// displaced centre barely pulls it), then twice: the residuals' robust scale, the
-/// centres beyond [`OUTLIER_SIGMAS`] of it removed, a plain fit on the rest. Returns the
-/// cleaned views and, per view, the target indices removed.
+/// What [`reject_outliers`] leaves: the kept views (cleaned), their indices into the
+/// views given, per kept view the target indices removed, the views left out whole with
+/// the reason, and the last fit's solution (over the kept views).
+struct Rejection {
+    clean: Vec<ViewData>,
+    kept: Vec<usize>,
+    removed: Vec<Vec<usize>>,
+    dropped: Vec<(usize, String)>,
+    x: nalgebra::DVector<f64>,
+}
+
+/// Per view, the median length of its residuals (in the residuals' units).
+fn view_medians(data: &[ViewData], residuals: &[f64]) -> Vec<f64> {
+    let mut at = 0;
+    data.iter()
+        .map(|d| {
+            let n = d.indices.len();
+            let mut norms: Vec<f64> = residuals[2 * at..2 * (at + n)]
+                .chunks(2)
+                .map(|r| (r[0] * r[0] + r[1] * r[1]).sqrt())
+                .collect();
+            at += n;
+            norms.sort_by(f64::total_cmp);
+            norms[n / 2]
+        })
+        .collect()
+}
+
+/// Find and remove outlying views and centres: a fit with a Cauchy loss of scale 1 px (a
+/// displaced centre barely pulls it); the views whose median residual exceeds
+/// [`VIEW_OUTLIER_RATIO`] times the views' median left out (and the robust fit redone
+/// without them, while at least [`MIN_VIEWS`] remain); then twice: the residuals' robust
+/// scale, the centres beyond [`OUTLIER_SIGMAS`] of it removed, a plain fit on the rest.
 fn reject_outliers(
     data: &[ViewData],
     target: &Target,
@@ -364,21 +405,56 @@ fn reject_outliers(
     scale: f64,
     model: DistortionModel,
 ) -> Result<Rejection> {
-    let mut clean: Vec<ViewData> = data.to_vec();
-    let mut removed: Vec<Vec<usize>> = vec![Vec::new(); data.len()];
     // 1 px in the residuals' units (each in units of its centre's noise).
     let unit = {
         let v: Vec<f64> = data.iter().flat_map(|d| d.sigmas.iter().copied()).collect();
         v.iter().sum::<f64>() / v.len().max(1) as f64
     };
-    let mut f = fit_with(
-        &clean,
-        target,
-        centre,
-        scale,
-        model,
-        Loss::Cauchy(1.0 / unit),
-    )?;
+    let robust = |views: &[ViewData]| {
+        fit_with(
+            views,
+            target,
+            centre,
+            scale,
+            model,
+            Loss::Cauchy(1.0 / unit),
+        )
+    };
+    let mut f = robust(data)?;
+    let medians = view_medians(data, f.report.residuals.as_slice());
+    let typical = {
+        let mut m = medians.clone();
+        m.sort_by(f64::total_cmp);
+        m[m.len() / 2]
+    };
+    let limit = (VIEW_OUTLIER_RATIO * typical).max(OUTLIER_FLOOR_PX / unit);
+    let kept: Vec<usize> = (0..data.len()).filter(|&v| medians[v] <= limit).collect();
+    let mut dropped = Vec::new();
+    if kept.len() < data.len() && kept.len() >= MIN_VIEWS {
+        for (v, m) in medians.iter().enumerate() {
+            if *m > limit {
+                dropped.push((
+                    v,
+                    format!(
+                        "outlier view: its median residual {:.3} px is {:.1} times the views' median {:.3} px",
+                        m * unit,
+                        m / typical,
+                        typical * unit
+                    ),
+                ));
+            }
+        }
+    }
+    let kept: Vec<usize> = if dropped.is_empty() {
+        (0..data.len()).collect()
+    } else {
+        kept
+    };
+    let mut clean: Vec<ViewData> = kept.iter().map(|&v| data[v].clone()).collect();
+    if !dropped.is_empty() {
+        f = robust(&clean)?;
+    }
+    let mut removed: Vec<Vec<usize>> = vec![Vec::new(); clean.len()];
     for _ in 0..2 {
         // Residual lengths in units of each centre's noise.
         let norms: Vec<f64> = f
@@ -424,7 +500,13 @@ fn reject_outliers(
         }
         f = refit(&clean, target, model, Loss::Squared, &f.x)?;
     }
-    Ok((clean, removed, f.x))
+    Ok(Rejection {
+        clean,
+        kept,
+        removed,
+        dropped,
+        x: f.x,
+    })
 }
 
 /// A more complex model is chosen only when it lowers the held-out RMS by this fraction:
@@ -491,8 +573,20 @@ fn calibrate_identified(
             ..d.clone()
         })
         .collect();
-    let (clean, outliers, robust_x) =
-        reject_outliers(&equal, target, centre, scale, rejection_model)?;
+    let Rejection {
+        clean,
+        kept,
+        removed: outliers,
+        dropped,
+        x: robust_x,
+    } = reject_outliers(&equal, target, centre, scale, rejection_model)?;
+    let mut outlier_views = Vec::new();
+    for (k, reason) in dropped {
+        errors[used[k]] = Some(reason);
+        outlier_views.push(used[k]);
+    }
+    let used: Vec<usize> = kept.iter().map(|&k| used[k]).collect();
+    let data: Vec<ViewData> = kept.iter().map(|&k| data[k].clone()).collect();
     // Each centre's weight: its own noise plus the model error the equal-weight fit
     // leaves beyond the centres' noise, `sigma_i^2 + max(0, s^2 - mean sigma^2)`.
     let plain = refit(&clean, target, rejection_model, Loss::Squared, &robust_x)?;
@@ -583,9 +677,8 @@ fn calibrate_identified(
     let bundle = Bundle::new(&data, &target.points, target.radius, model);
     let x = &x;
     let camera = camera_of(x.as_slice(), model)?.with_image_size(w, h);
-    let ni = bundle.intrinsic_count();
     let full = report.covariance()?;
-    let fit_covariance = full.view((0, 0), (ni, ni)).into_owned();
+    let fit_covariance = full.intrinsics.clone();
     // The fit's covariance assumes independent centre errors. On real photos they are
     // correlated within a view (the print, the lens), and the leave-one-view-out spread
     // shows it: ViSP's photos give a jackknife sigma(fx) twice the fit's. The covariance
@@ -619,12 +712,18 @@ fn calibrate_identified(
             used: false,
             error: e.clone(),
             identified: v.as_ref().map(|d| d.indices.clone()).unwrap_or_default(),
+            centres: v.as_ref().map(|d| d.pixels.clone()).unwrap_or_default(),
+            residuals_px: Vec::new(),
             outliers: Vec::new(),
+            outlier_view: false,
             rms_px: 0.0,
             camera_from_target: None,
             pose_covariance: None,
         })
         .collect();
+    for v in outlier_views {
+        reports[v].outlier_view = true;
+    }
     let mut at = 0;
     for (k, &v) in used.iter().enumerate() {
         let n = 2 * data[k].indices.len();
@@ -634,10 +733,11 @@ fn calibrate_identified(
         reports[v].outliers = outliers[k].clone();
         reports[v].rms_px = (vss / (n / 2) as f64).sqrt();
         reports[v].camera_from_target = Some(bundle.pose(x, k));
-        let o = ni + 6 * k;
-        reports[v].pose_covariance = Some(nalgebra::Matrix6::from_fn(|r, c| {
-            inflation * full[(o + r, o + c)]
-        }));
+        if let Ok(d) = &views[v] {
+            reports[v].residuals_px =
+                crate::pose_only::residuals(&camera, &bundle.pose(x, k), d, target)?;
+        }
+        reports[v].pose_covariance = Some(full.poses[k] * inflation);
     }
     Ok(CameraCalibration {
         camera,
@@ -649,5 +749,6 @@ fn calibrate_identified(
         fit_covariance,
         variance_inflation: inflation,
         views: reports,
+        iterations: report.iterations,
     })
 }

@@ -15,12 +15,13 @@ mod calibrate;
 mod error;
 mod model;
 mod pose_only;
+mod solver;
 mod target;
 mod zhang;
 
 pub use calibrate::{
     CalibrationConfig, CameraCalibration, CrossValidation, MIN_VIEWS, MODEL_GAIN, ModelChoice,
-    OUTLIER_FLOOR_PX, OUTLIER_SIGMAS, ViewReport, calibrate, calibrate_points,
+    OUTLIER_FLOOR_PX, OUTLIER_SIGMAS, VIEW_OUTLIER_RATIO, ViewReport, calibrate, calibrate_points,
 };
 pub use error::{CameraError, Result};
 pub use model::DistortionModel;

@@ -1,6 +1,6 @@
 //! The camera model and the bias-free feature: where the centre of a circle's image lies.
 
-use nalgebra::{Isometry3, Matrix2, Matrix3, Point2, Vector2, Vector3};
+use nalgebra::{Isometry3, Matrix2, Matrix3, Point2, SMatrix, Vector2, Vector3};
 use spotcal_geometry::camera::{Camera, Distortion, Intrinsics};
 
 use crate::Result;
@@ -76,30 +76,127 @@ pub(crate) struct CircleImage {
 /// (`tests/renders.rs`) the distorted conic centre alone put fx +19 sigma off, the
 /// outline's mean (`tr(H_k S) / 4`) +3.6 sigma, the area centroid -0.4 sigma.
 pub(crate) fn distorted_centre(d: &Distortion, image: &CircleImage) -> Point2<f64> {
-    let c = image.centre;
-    let base = d.distort(&c);
+    let base = d.distort(&image.centre);
     if image.shape == Matrix2::zeros() || d.is_none() {
         return base;
     }
-    let h = 1e-5;
-    let j = d.distort_jacobian(&c);
-    let jx = |dx: f64, dy: f64| d.distort_jacobian(&Point2::new(c.x + dx, c.y + dy));
-    let (jxp, jxm, jyp, jym) = (jx(h, 0.0), jx(-h, 0.0), jx(0.0, h), jx(0.0, -h));
-    // H_k[i][j] = d J[k][i] / d x_j
-    let dj_dx = (jxp - jxm) / (2.0 * h);
-    let dj_dy = (jyp - jym) / (2.0 * h);
-    let s = image.shape;
-    let mut second = Vector2::zeros();
-    for k in 0..2 {
-        let hk = Matrix2::new(dj_dx[(k, 0)], dj_dy[(k, 0)], dj_dx[(k, 1)], dj_dy[(k, 1)]);
-        second[k] = (hk * s).trace();
+    base + Curvature::at(d, &image.centre).correction(&image.shape)
+}
+
+/// What the area centroid's second-order term takes from the distortion at a point: its
+/// Jacobian `J`, the derivatives of `J` along x and y, and `g`, the gradient of
+/// `log |det J|`.
+struct Curvature {
+    j: Matrix2<f64>,
+    dj_dx: Matrix2<f64>,
+    dj_dy: Matrix2<f64>,
+    g: Vector2<f64>,
+}
+
+impl Curvature {
+    fn at(d: &Distortion, c: &Point2<f64>) -> Self {
+        let h = 1e-5;
+        let j = d.distort_jacobian(c);
+        let jx = |dx: f64, dy: f64| d.distort_jacobian(&Point2::new(c.x + dx, c.y + dy));
+        let (jxp, jxm, jyp, jym) = (jx(h, 0.0), jx(-h, 0.0), jx(0.0, h), jx(0.0, -h));
+        let det = j.determinant();
+        Self {
+            j,
+            dj_dx: (jxp - jxm) / (2.0 * h),
+            dj_dy: (jyp - jym) / (2.0 * h),
+            g: Vector2::new(
+                (jxp.determinant() - jxm.determinant()) / (2.0 * h * det),
+                (jyp.determinant() - jym.determinant()) / (2.0 * h * det),
+            ),
+        }
     }
-    let det = j.determinant();
-    let g = Vector2::new(
-        (jxp.determinant() - jxm.determinant()) / (2.0 * h * det),
-        (jyp.determinant() - jym.determinant()) / (2.0 * h * det),
-    );
-    base + (j * s * g) / 4.0 + second / 8.0
+
+    /// `H_k[i][j] = d J[k][i] / d x_j`.
+    fn hessian(&self, k: usize) -> Matrix2<f64> {
+        Matrix2::new(
+            self.dj_dx[(k, 0)],
+            self.dj_dy[(k, 0)],
+            self.dj_dx[(k, 1)],
+            self.dj_dy[(k, 1)],
+        )
+    }
+
+    /// `J S g / 4 + [tr(H_k S)]_k / 8`.
+    fn correction(&self, s: &Matrix2<f64>) -> Vector2<f64> {
+        let second = Vector2::new((self.hessian(0) * s).trace(), (self.hessian(1) * s).trace());
+        (self.j * s * self.g) / 4.0 + second / 8.0
+    }
+
+    /// The correction's derivative by the shape's (S00, S01 = S10, S11): it is linear
+    /// in S.
+    fn correction_by_shape(&self) -> SMatrix<f64, 2, 3> {
+        let (h0, h1) = (self.hessian(0), self.hessian(1));
+        let (j0, j1) = (self.j.column(0), self.j.column(1));
+        let (g0, g1) = (self.g[0], self.g[1]);
+        let a = j0 * g0 / 4.0 + Vector2::new(h0[(0, 0)], h1[(0, 0)]) / 8.0;
+        let b = (j0 * g1 + j1 * g0) / 4.0
+            + Vector2::new(h0[(0, 1)] + h0[(1, 0)], h1[(0, 1)] + h1[(1, 0)]) / 8.0;
+        let c = j1 * g1 / 4.0 + Vector2::new(h0[(1, 1)], h1[(1, 1)]) / 8.0;
+        SMatrix::<f64, 2, 3>::from_columns(&[a, b, c])
+    }
+}
+
+/// [`distorted_centre`] with its derivatives: by the ideal centre (2 x 2), by the shape's
+/// (S00, S01, S11) (2 x 3) and by the coefficients `coeffs` (indices into k1, k2, p1,
+/// p2, k3; 2 x 5, unused columns zero). The distortion's own terms are analytic, the
+/// shape's exact (the correction is linear in S), the correction's by the centre and
+/// the coefficients forward differences (it is `(rho / f)^2`-small: their relative error
+/// of about 1e-5 is far below anything the fit resolves).
+pub(crate) fn distorted_centre_derivatives(
+    d: &Distortion,
+    image: &CircleImage,
+    perturbed: &[(usize, f64, Distortion)],
+) -> (
+    Point2<f64>,
+    Matrix2<f64>,
+    SMatrix<f64, 2, 3>,
+    SMatrix<f64, 2, 5>,
+) {
+    let c = image.centre;
+    let base = d.distort(&c);
+    let j = d.distort_jacobian(&c);
+    let mut by_coeffs = d.distort_jacobian_coeffs(&c);
+    if image.shape == Matrix2::zeros() || d.is_none() {
+        // A point, or no distortion (J = I, the correction 0 whatever S).
+        let by_shape = if d.is_none() {
+            SMatrix::<f64, 2, 3>::zeros()
+        } else {
+            Curvature::at(d, &c).correction_by_shape()
+        };
+        if image.shape != Matrix2::zeros() {
+            // No distortion: the correction's derivatives by the coefficients at 0.
+            for (slot, step, dp) in perturbed {
+                let corr = Curvature::at(dp, &c).correction(&image.shape);
+                by_coeffs.set_column(*slot, &(by_coeffs.column(*slot) + corr / *step));
+            }
+        }
+        return (base, j, by_shape, by_coeffs);
+    }
+    let here = Curvature::at(d, &c);
+    let corr = here.correction(&image.shape);
+    let h = 1e-5;
+    let mut by_centre = j;
+    for axis in 0..2 {
+        let mut q = c;
+        q[axis] += h;
+        let moved = Curvature::at(d, &q).correction(&image.shape);
+        by_centre.set_column(axis, &(j.column(axis) + (moved - corr) / h));
+    }
+    for (slot, step, dp) in perturbed {
+        let moved = Curvature::at(dp, &c).correction(&image.shape);
+        by_coeffs.set_column(*slot, &(by_coeffs.column(*slot) + (moved - corr) / *step));
+    }
+    (
+        base + corr,
+        by_centre,
+        here.correction_by_shape(),
+        by_coeffs,
+    )
 }
 
 /// A pose as the map `G = [r1 r2 t]` from the target plane to normalised image

@@ -107,3 +107,27 @@ pub(crate) fn held_out(camera: &Camera, view: &ViewData, target: &Target) -> Res
         view.indices.len(),
     ))
 }
+
+/// Each of `view`'s detected centres minus the centre `camera` predicts at `pose`, px.
+pub(crate) fn residuals(
+    camera: &Camera,
+    pose: &Isometry3<f64>,
+    view: &ViewData,
+    target: &Target,
+) -> Result<Vec<nalgebra::Vector2<f64>>> {
+    let map = PlaneMap::new(pose);
+    view.indices
+        .iter()
+        .zip(&view.pixels)
+        .map(|(&i, p)| {
+            let c = map
+                .circle(&target.points[i], target.radius)
+                .ok_or_else(|| CameraError::Degenerate {
+                    reason: "a circle is behind the camera".into(),
+                })?;
+            Ok(p - camera
+                .intrinsics
+                .pixel_from_normalized(&distorted_centre(&camera.distortion, &c)))
+        })
+        .collect()
+}

@@ -312,3 +312,43 @@ fn partial_views_are_used() {
         assert!(e.abs() < 4.0 * s, "{e} vs {s}");
     }
 }
+
+/// A view through another lens (k1 -0.1 instead of -0.2: its centres up to several px
+/// off what the others' camera predicts) among 15 good ones: it is left out whole and
+/// said why, and the camera is the one of the 15 good views.
+#[test]
+fn a_view_through_another_lens_is_left_out() {
+    let cam = truth();
+    let target = target();
+    let mut rng = ChaCha8Rng::seed_from_u64(1517);
+    let poses = poses(&mut rng, (10.0, 60.0));
+    let good = views(&cam, &poses, &target, 0.01, &mut rng);
+    let other = Camera::new(
+        cam.intrinsics,
+        Distortion::from_opencv(&[-0.1, 0.08, 0.0, 0.0, 0.0]).unwrap(),
+    );
+    let mut all = good.clone();
+    all.insert(
+        7,
+        views(&other, &poses[3..4], &target, 0.01, &mut rng).remove(0),
+    );
+    let a = calibrate_points(&good, &target, [W, H], &config()).unwrap();
+    let b = calibrate_points(&all, &target, [W, H], &config()).unwrap();
+    let bad = &b.views[7];
+    eprintln!("the other lens's view: {:?}", bad.error);
+    assert!(bad.outlier_view && !bad.used);
+    assert!(bad.error.as_deref().unwrap_or("").contains("outlier view"));
+    assert_eq!(b.views.iter().filter(|v| v.used).count(), 15);
+    assert!(b.views.iter().all(|v| v.used != v.outlier_view));
+    let (ka, kb) = (a.camera.intrinsics, b.camera.intrinsics);
+    let sd = a.std();
+    let moved = [
+        (kb.fu - ka.fu) / sd[0],
+        (kb.fv - ka.fv) / sd[1],
+        (kb.u0 - ka.u0) / sd[2],
+        (kb.v0 - ka.v0) / sd[3],
+    ];
+    assert!(moved.iter().all(|m| m.abs() < 1e-6), "{moved:?}");
+    // Without the other lens's view no view is left out.
+    assert!(a.views.iter().all(|v| v.used && !v.outlier_view));
+}
