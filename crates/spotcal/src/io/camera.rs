@@ -120,6 +120,7 @@ pub fn camera_calibration_json(c: &CameraCalibration, images: &[String]) -> Valu
                 "points": v.identified.len(),
                 "rms_px": v.rms_px,
                 "outliers": v.outliers,
+                "outlier_view": v.outlier_view,
             });
             if let Some(p) = &v.camera_from_target {
                 e["camera_from_target"] = super::rigid_json(p);
@@ -142,6 +143,7 @@ pub fn camera_calibration_json(c: &CameraCalibration, images: &[String]) -> Valu
             json!({"fx": sd[0], "fy": sd[1], "cx": sd[2], "cy": sd[3], "dist_coeffs": dist_std}),
         );
         obj.insert("variance_inflation".into(), json!(c.variance_inflation));
+        obj.insert("iterations".into(), json!(c.iterations));
         obj.insert("views".into(), Value::Array(views));
         if let Some(cv) = &c.cross_validation {
             let candidates: Vec<Value> = c

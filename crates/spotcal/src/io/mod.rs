@@ -16,6 +16,7 @@
 //! | `layout` | the LED layout file |
 //! | `calibration` | the planar calibration file |
 //! | `camera` | the target file and the camera calibration's outputs |
+//! | `camera_plot` | the camera calibration's coverage and residual plot (SVG) |
 //! | `calibration_images` | several calibration images at known poses |
 //! | `intrinsics` | camera intrinsics: spotcal JSON, OpenCV FileStorage, ROS `camera_info` |
 //! | `pairs` | the homography pairs file |
@@ -34,6 +35,7 @@ use thiserror::Error;
 mod calibration;
 mod calibration_images;
 mod camera;
+mod camera_plot;
 mod handeye;
 mod homography;
 mod image;
@@ -52,6 +54,7 @@ pub use calibration_images::{
     CalibrationImage, MAX_CALIBRATION_IMAGES, calibration_images_json, read_calibration_images,
 };
 pub use camera::{camera_calibration_json, opencv_yaml, read_target, ros_yaml};
+pub use camera_plot::camera_calibration_svg;
 pub use handeye::{handeye_json, handeye_poses_json, read_handeye_poses};
 pub use homography::homography_json;
 pub use image::read_frame;
@@ -122,6 +125,12 @@ pub enum IoError {
     NonFiniteOutput {
         /// The field.
         field: String,
+    },
+    /// A plot could not be drawn.
+    #[error("cannot draw the plot: {reason}")]
+    Plot {
+        /// The drawing library's error.
+        reason: String,
     },
 }
 

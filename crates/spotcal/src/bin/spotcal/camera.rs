@@ -1,4 +1,5 @@
-//! `spotcal camera calibrate` (contract: `../shared/cli-contract.md`).
+//! `spotcal camera calibrate` (contract: `../shared/cli-contract.md`; `--plot` is
+//! spotcal's own).
 
 use std::path::PathBuf;
 
@@ -59,6 +60,10 @@ pub(crate) struct CalibrateArgs {
     /// Format of the written calibration (stdout without `-o`).
     #[arg(long, value_enum, default_value = "spotcal")]
     format: FormatArg,
+    /// Write a coverage and residual plot (SVG) here: every view's centres over the
+    /// image with their residuals scaled up, outliers, and each view's RMS.
+    #[arg(long, value_name = "FILE")]
+    plot: Option<PathBuf>,
 }
 
 pub(crate) fn run(cmd: &Command) -> Result<(), Failure> {
@@ -117,6 +122,12 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
     })?;
     let names: Vec<String> = a.images.iter().map(|p| p.display().to_string()).collect();
     let report = io::camera_calibration_json(&cal, &names);
+    // The plot first: a path it cannot be written to leaves no other output behind.
+    if let Some(p) = &a.plot {
+        let svg = io::camera_calibration_svg(&cal, &names)?;
+        std::fs::write(p, svg)
+            .map_err(|e| Failure::Input(format!("{}: cannot write: {e}", p.display())))?;
+    }
     let text = match a.format {
         FormatArg::Spotcal => None,
         FormatArg::Opencv => Some(io::opencv_yaml(&cal.camera)),

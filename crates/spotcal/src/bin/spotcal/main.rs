@@ -57,7 +57,9 @@ pub(crate) enum Failure {
 impl From<spotcal::io::IoError> for Failure {
     fn from(e: spotcal::io::IoError) -> Self {
         match e {
-            spotcal::io::IoError::NonFiniteOutput { .. } => Failure::Compute(e.to_string()),
+            spotcal::io::IoError::NonFiniteOutput { .. } | spotcal::io::IoError::Plot { .. } => {
+                Failure::Compute(e.to_string())
+            }
             _ => Failure::Input(e.to_string()),
         }
     }
