@@ -306,15 +306,17 @@ fn fit_with(
     })
 }
 
-/// Leave-one-view-out cross-validation of a model (see [`CrossValidation`]).
+/// Leave-one-view-out cross-validation of a model (see [`CrossValidation`]), each fold
+/// started from `full`, the model's solution on all the views, without the left-out
+/// view's pose (a few iterations, where a start from the closed form took a whole fit).
 fn cross_validate(
     data: &[ViewData],
     target: &Target,
-    centre: (f64, f64),
-    scale: f64,
     model: DistortionModel,
+    full: &nalgebra::DVector<f64>,
 ) -> Result<CrossValidation> {
     let n = data.len();
+    let ni = INTRINSIC_BASE + model.coefficients().len();
     let mut per_view = Vec::with_capacity(n);
     let mut estimates: Vec<Vec<f64>> = Vec::with_capacity(n);
     let (mut ss, mut count) = (0.0, 0usize);
@@ -325,8 +327,19 @@ fn cross_validate(
             .filter(|(i, _)| *i != k)
             .map(|(_, d)| d.clone())
             .collect();
-        let f = fit(&rest, target, centre, scale, model)?;
-        let ni = INTRINSIC_BASE + model.coefficients().len();
+        let start: Vec<f64> = full
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i < ni || (*i - ni) / 6 != k)
+            .map(|(_, v)| *v)
+            .collect();
+        let f = refit(
+            &rest,
+            target,
+            model,
+            Loss::Squared,
+            &nalgebra::DVector::from_vec(start),
+        )?;
         estimates.push(f.x.as_slice()[..ni].to_vec());
         let camera = camera_of(f.x.as_slice(), model)?;
         let (vss, vn) = crate::pose_only::held_out(&camera, &data[k], target)?;
@@ -335,7 +348,6 @@ fn cross_validate(
         count += vn;
     }
     // The jackknife's standard deviations: sqrt((n - 1) / n sum (e_k - mean)^2).
-    let ni = estimates.first().map_or(0, Vec::len);
     let jackknife_std = (0..ni)
         .map(|i| {
             let mean = estimates.iter().map(|e| e[i]).sum::<f64>() / n as f64;
@@ -630,15 +642,25 @@ fn calibrate_identified(
             ..d
         })
         .collect();
+    // A model's fit to all the views: from the equal-weight solution when it is of that
+    // model (a few iterations), else from the closed form.
+    let full_fit = |m: DistortionModel| {
+        if m == rejection_model {
+            refit(&data, target, m, Loss::Squared, &plain.x)
+        } else {
+            fit(&data, target, centre, scale, m)
+        }
+    };
     // The model: given, or the one that predicts held-out views best.
-    let (model, cross_validation, candidates) = match config.model {
+    let (model, cross_validation, candidates, Fit { x, report }) = match config.model {
         ModelChoice::Fixed(m) => {
+            let f = full_fit(m)?;
             let cv = if config.cross_validate && data.len() > MIN_VIEWS {
-                Some(cross_validate(&data, target, centre, scale, m)?)
+                Some(cross_validate(&data, target, m, &f.x)?)
             } else {
                 None
             };
-            (m, cv, Vec::new())
+            (m, cv, Vec::new(), f)
         }
         ModelChoice::Auto => {
             if data.len() <= MIN_VIEWS {
@@ -648,31 +670,31 @@ fn calibrate_identified(
                 });
             }
             let mut all = Vec::new();
+            let mut fits = Vec::new();
             for m in DistortionModel::ALL {
                 // A model the views cannot determine is no candidate.
-                if let Ok(cv) = cross_validate(&data, target, centre, scale, m) {
+                let Ok(f) = full_fit(m) else { continue };
+                if let Ok(cv) = cross_validate(&data, target, m, &f.x) {
                     all.push(cv);
+                    fits.push(f);
                 }
             }
-            let mut best: Option<&CrossValidation> = None;
-            for cv in &all {
-                if best.is_none_or(|b| cv.heldout_rms_px < b.heldout_rms_px * (1.0 - MODEL_GAIN)) {
-                    best = Some(cv);
+            let mut best: Option<usize> = None;
+            for (i, cv) in all.iter().enumerate() {
+                if best
+                    .is_none_or(|b| cv.heldout_rms_px < all[b].heldout_rms_px * (1.0 - MODEL_GAIN))
+                {
+                    best = Some(i);
                 }
             }
-            let Some(best) = best.cloned() else {
+            let Some(best) = best else {
                 return Err(CameraError::Degenerate {
                     reason: "no model could be cross-validated".into(),
                 });
             };
-            (best.model, Some(best), all)
+            let cv = all[best].clone();
+            (cv.model, Some(cv), all, fits.swap_remove(best))
         }
-    };
-    // From the equal-weight solution when it is of this model (a few iterations).
-    let Fit { x, report } = if model == rejection_model {
-        refit(&data, target, model, Loss::Squared, &plain.x)?
-    } else {
-        fit(&data, target, centre, scale, model)?
     };
     let bundle = Bundle::new(&data, &target.points, target.radius, model);
     let x = &x;

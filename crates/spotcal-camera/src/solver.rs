@@ -142,7 +142,10 @@ pub(crate) struct Report {
     pub(crate) params: DVector<f64>,
     pub(crate) residuals: DVector<f64>,
     pub(crate) iterations: usize,
-    #[cfg_attr(not(test), expect(dead_code, reason = "the tests check why it stopped"))]
+    #[cfg_attr(
+        not(test),
+        expect(dead_code, reason = "the tests check why it stopped")
+    )]
     pub(crate) termination: Termination,
     normal: Normal,
     /// `sum w r^2 / (m - n)`.
