@@ -512,6 +512,44 @@ fn reject_outliers(
         }
         f = refit(&clean, target, model, Loss::Squared, &f.x)?;
     }
+    // A view that lost more than a third of its centres is off as a whole (through
+    // another lens, a bent or moved target): what is left of it is biased too.
+    let many = |k: usize| {
+        let lost = removed[k].len();
+        lost >= 3 && 3 * lost > lost + clean[k].indices.len()
+    };
+    let off: Vec<usize> = (0..clean.len()).filter(|&k| many(k)).collect();
+    let (mut kept, mut clean, mut removed) = (kept, clean, removed);
+    if !off.is_empty() && clean.len() - off.len() >= MIN_VIEWS {
+        for &k in off.iter().rev() {
+            let lost = removed[k].len();
+            dropped.push((
+                kept[k],
+                format!(
+                    "outlier view: {lost} of its {} centres are outliers",
+                    lost + clean[k].indices.len()
+                ),
+            ));
+            kept.remove(k);
+            clean.remove(k);
+            removed.remove(k);
+        }
+        let ni = INTRINSIC_BASE + model.coefficients().len();
+        let start: Vec<f64> =
+            f.x.iter()
+                .enumerate()
+                .filter(|(i, _)| *i < ni || !off.contains(&((*i - ni) / 6)))
+                .map(|(_, v)| *v)
+                .collect();
+        f = refit(
+            &clean,
+            target,
+            model,
+            Loss::Squared,
+            &nalgebra::DVector::from_vec(start),
+        )?;
+    }
+    dropped.sort_by_key(|(v, _)| *v);
     Ok(Rejection {
         clean,
         kept,

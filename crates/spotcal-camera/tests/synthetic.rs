@@ -352,3 +352,42 @@ fn a_view_through_another_lens_is_left_out() {
     // Without the other lens's view no view is left out.
     assert!(a.views.iter().all(|v| v.used && !v.outlier_view));
 }
+
+/// A view of which 40 % of the centres are displaced by 2-20 px (its median residual
+/// stays small, so the view passes the first test): more than a third of its centres are
+/// outliers, and it is left out whole. A view with 5 % displaced keeps the rest.
+#[test]
+fn a_view_mostly_of_outliers_is_left_out() {
+    let cam = truth();
+    let target = target();
+    let mut rng = ChaCha8Rng::seed_from_u64(1518);
+    let poses = poses(&mut rng, (10.0, 60.0));
+    let mut data = views(&cam, &poses, &target, 0.01, &mut rng);
+    for (v, share) in [(4, 0.4), (9, 0.05)] {
+        let (idx, px) = &mut data[v];
+        let n = idx.len();
+        for k in 0..((share * n as f64).round() as usize) {
+            let len = rng.random_range(2.0..20.0);
+            let angle: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+            // Every other centre from the first: spread over the grid.
+            px[(2 * k) % n] += nalgebra::Vector2::new(len * angle.cos(), len * angle.sin());
+        }
+    }
+    let cal = calibrate_points(&data, &target, [W, H], &config()).unwrap();
+    let bad = &cal.views[4];
+    eprintln!(
+        "view 4: {:?}; view 9: {} outliers",
+        bad.error,
+        cal.views[9].outliers.len()
+    );
+    assert!(bad.outlier_view && !bad.used);
+    assert!(
+        bad.error
+            .as_deref()
+            .unwrap_or("")
+            .contains("centres are outliers")
+    );
+    assert!(cal.views[9].used && !cal.views[9].outlier_view);
+    assert!(cal.views[9].outliers.len() >= 3);
+    assert_eq!(cal.views.iter().filter(|v| v.used).count(), 14);
+}
