@@ -168,8 +168,10 @@ fn rendered_views_calibrate_without_bias() {
     }
 }
 
-/// Issue 15's Monte Carlo on renders: `RENDER_TRIALS` (default 8) trials of 15 views, the
-/// z-scores of fx, fy, cx, cy, k1, k2. About 20 s per trial:
+/// Issue 15's Monte Carlo on renders: `RENDER_TRIALS` (default 40) trials of 15 views, the
+/// z-scores of fx, fy, cx, cy, k1, k2, held to |mean z| <= 0.5 and RMS z 0.8-1.25 (the
+/// RMS of 40 unit normals lies in 0.78-1.21 with 95 %: 8 trials, the issue's minimum,
+/// give 0.52-1.40, too wide to tell). About 15 s per trial:
 /// `cargo test --release -p spotcal-camera --test renders -- --ignored --nocapture`.
 #[test]
 #[ignore]
@@ -177,7 +179,7 @@ fn rendered_monte_carlo() {
     let trials: usize = std::env::var("RENDER_TRIALS")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(8);
+        .unwrap_or(40);
     let cam = truth();
     let target = Target::circle_grid(7, 10, 25.0, 7.0).unwrap().dark(false);
     let truth_p = [1100.0, 1100.0, 641.3, 478.2, -0.2, 0.08];
@@ -219,6 +221,8 @@ fn rendered_monte_carlo() {
             "renders, {trials} trials: {}: mean z {mean:+.2}, RMS z {rms:.2}",
             names[i]
         );
+        assert!(mean.abs() <= 0.5, "{}: mean z {mean}", names[i]);
+        assert!((0.8..=1.25).contains(&rms), "{}: RMS z {rms}", names[i]);
     }
     let mean_proj = proj.iter().sum::<f64>() / proj.len() as f64;
     eprintln!(
