@@ -100,6 +100,10 @@ pub struct ViewReport {
     pub rms_px: f64,
     /// The target's pose in the camera frame.
     pub camera_from_target: Option<Isometry3<f64>>,
+    /// The view's identification (and so its pose) holds only up to a symmetry of the
+    /// target: a symmetric grid seen from the other side of its symmetry fits as well.
+    /// The intrinsics do not depend on it; the pose is one of the symmetric poses.
+    pub ambiguous: bool,
     /// Covariance (6 x 6) of the pose: its rotation vector (rad), then its translation
     /// (mm), the camera's uncertainty included (the fit's joint covariance, scaled as
     /// [`CameraCalibration::covariance`]).
@@ -178,13 +182,18 @@ pub fn calibrate(
 ) -> Result<CameraCalibration> {
     let layout = target.layout()?;
     let mut views = Vec::with_capacity(images.len());
-    for spots in images {
+    let mut ambiguous = vec![false; images.len()];
+    for (v, spots) in images.iter().enumerate() {
         let obs: Vec<Observation> = spots
             .iter()
             .map(|s| Observation::from_spot(s, s.centre, config.fallback_sigma_px))
             .collect();
         views.push(
             identify::in_image(&obs, &layout, &config.identify)
+                .map(|id| {
+                    ambiguous[v] = id.ambiguous;
+                    id
+                })
                 .map(|id| ViewData {
                     indices: id.matches.iter().map(|m| m.led).collect(),
                     pixels: id.matches.iter().map(|m| spots[m.spot].centre).collect(),
@@ -202,7 +211,7 @@ pub fn calibrate(
                 .map_err(|e| e.to_string()),
         );
     }
-    calibrate_identified(&views, target, image_size, config)
+    calibrate_identified(&views, &ambiguous, target, image_size, config)
 }
 
 /// Calibrate from identified points: per view, `(target point indices, detected
@@ -231,7 +240,8 @@ pub fn calibrate_points(
             sigmas: vec![1.0; pixels.len()],
         }));
     }
-    calibrate_identified(&data, target, image_size, config)
+    // The caller's ids: no symmetry to report.
+    calibrate_identified(&data, &vec![false; views.len()], target, image_size, config)
 }
 
 /// A fitted model: the parameter vector and the solver's report.
@@ -565,6 +575,7 @@ pub const MODEL_GAIN: f64 = 0.01;
 
 fn calibrate_identified(
     views: &[std::result::Result<ViewData, String>],
+    ambiguous: &[bool],
     target: &Target,
     image_size: [u32; 2],
     config: &CalibrationConfig,
@@ -778,6 +789,7 @@ fn calibrate_identified(
             outlier_view: false,
             rms_px: 0.0,
             camera_from_target: None,
+            ambiguous: false,
             pose_covariance: None,
         })
         .collect();
@@ -793,6 +805,7 @@ fn calibrate_identified(
         reports[v].outliers = outliers[k].clone();
         reports[v].rms_px = (vss / (n / 2) as f64).sqrt();
         reports[v].camera_from_target = Some(bundle.pose(x, k));
+        reports[v].ambiguous = ambiguous[v];
         if let Ok(d) = &views[v] {
             reports[v].residuals_px =
                 crate::pose_only::residuals(&camera, &bundle.pose(x, k), d, target)?;

@@ -154,6 +154,9 @@ fn rendered_views_calibrate_without_bias() {
     // Issue 15: every view used (>= 99 %), projection error against the true camera at
     // most 0.025 px, and the estimates within a few of their sigmas.
     assert_eq!(used, 15);
+    // The 10 x 7 grid is symmetric under a half turn: each view's pose holds only up to
+    // it, and says so.
+    assert!(cal.views.iter().all(|v| v.ambiguous));
     // The centroid model (what OpenCV's calibrateCamera assumes) is far off its sigma.
     assert!((naive.camera.intrinsics.fu - 1100.0) / naive.std()[0] < -10.0);
     assert!(projection_error(&cal.camera, &cam, Some(&centres)) <= 0.025);

@@ -76,6 +76,9 @@ fn calibrates_the_visp_photos_in_every_format() {
     for view in views {
         assert_eq!(view["used"], true);
         assert_eq!(view["points"], 36);
+        // The 6 x 6 grid looks the same turned by a quarter: each pose holds up to that.
+        assert_eq!(view["ambiguous"], true);
+        assert_eq!(view["outlier_view"], false);
         assert!(view["camera_from_target"]["rotation"].is_array());
         assert!(view["std"]["translation"][2].as_f64().unwrap() > 0.0);
     }

@@ -122,6 +122,9 @@ pub fn camera_calibration_json(c: &CameraCalibration, images: &[String]) -> Valu
                 "outliers": v.outliers,
                 "outlier_view": v.outlier_view,
             });
+            if v.used {
+                e["ambiguous"] = json!(v.ambiguous);
+            }
             if let Some(p) = &v.camera_from_target {
                 e["camera_from_target"] = super::rigid_json(p);
             }
