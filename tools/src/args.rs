@@ -37,6 +37,16 @@ pub(crate) const PDTPM_TRIALS: (usize, usize) = (1, 1000);
 pub(crate) const PDTPM_POSES: (usize, usize) = (7, 1000);
 /// `study-pdtpm`: trials x poses, a few minutes at most.
 pub(crate) const PDTPM_WORK: usize = 10_000;
+/// `camera-renders --views`: each view is rendered exactly (~1 s), so 200 views take a
+/// few minutes (on 2 cores about 2).
+pub(crate) const CAMERA_VIEWS: (usize, usize) = (1, 200);
+/// `study-camera --trials`: per band; each trial renders 15 views (~1 s each) in each of
+/// the 5 bands, so 25 trials are 1875 views, about 15 minutes on 2 cores.
+pub(crate) const CAMERA_TRIALS: (usize, usize) = (1, 25);
+/// `camera-renders --tilt-min, --tilt-max`, degrees: beyond 80 the discs are slivers.
+pub(crate) const CAMERA_TILT_DEG: (f64, f64) = (0.0, 80.0);
+/// `camera-renders --noise`, DN (the discs are 180 DN on 30 DN).
+pub(crate) const CAMERA_NOISE_DN: (f64, f64) = (0.0, 100.0);
 /// `pdtpm-measurements --poses`: fewer than 7 are allowed (test data for the
 /// calibration's own "not enough measurements" error).
 pub(crate) const MEASUREMENT_POSES: (usize, usize) = (1, 100_000);

@@ -40,6 +40,8 @@ impl From<&str> for Failure {
     }
 }
 
+pub mod camera_scene;
+pub mod camera_study;
 pub mod demo;
 pub mod laser_scene;
 pub mod laser_study;

@@ -44,6 +44,145 @@ enum Command {
     /// A simulated PDTPM's measurements (quantised readings, noisy measured poses): input
     /// for `spotcal pdtpm calibrate`, with the nominal and true geometries.
     PdtpmMeasurements(PdtpmMeasurementsArgs),
+    /// Renders of a circle grid through a known camera: input for `spotcal camera
+    /// calibrate`, with the target file and the truth (camera and poses).
+    CameraRenders(CameraRendersArgs),
+    /// Camera calibration tilt study: the centroid model (OpenCV's) against spotcal's
+    /// feature model on renders, 5 tilt bands: CSV, SVG and a markdown table.
+    StudyCamera(CameraStudyArgs),
+}
+
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+struct CameraRendersArgs {
+    /// Views, 1 to 200 (about 1 s each; `spotcal camera calibrate` needs at least 3).
+    #[arg(long, default_value_t = 15, value_parser = args::count(args::CAMERA_VIEWS))]
+    views: usize,
+    /// Seed (ChaCha8).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Smallest tilt of the target from fronto-parallel, degrees, 0 to 80.
+    #[arg(long, default_value_t = 10.0, value_parser = args::within(args::CAMERA_TILT_DEG.0, args::CAMERA_TILT_DEG.1, "degrees"))]
+    tilt_min: f64,
+    /// Largest tilt, degrees, --tilt-min to 80.
+    #[arg(long, default_value_t = 60.0, value_parser = args::within(args::CAMERA_TILT_DEG.0, args::CAMERA_TILT_DEG.1, "degrees"))]
+    tilt_max: f64,
+    /// Read noise, DN, 0 to 100 (the discs are 180 DN on a 30 DN ground).
+    #[arg(long, default_value_t = 0.75, value_parser = args::within(args::CAMERA_NOISE_DN.0, args::CAMERA_NOISE_DN.1, "DN"))]
+    noise: f64,
+    /// Output folder: view-001.png ..., target.json, truth.json.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn camera_renders(a: &CameraRendersArgs) -> Result<(), Failure> {
+    use rayon::prelude::*;
+    use spotcal_tools::camera_scene as scene;
+    if a.tilt_min > a.tilt_max {
+        return Err(Failure::Input(format!(
+            "--tilt-min: {} is above --tilt-max {}",
+            a.tilt_min, a.tilt_max
+        )));
+    }
+    make_dir(&a.out)?;
+    let cam = scene::true_camera()?;
+    let target = scene::target()?;
+    let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
+    let poses: Vec<_> = (0..a.views)
+        .map(|_| scene::pose(&mut rng, (a.tilt_min, a.tilt_max)))
+        .collect();
+    let names: Vec<String> = (1..=a.views).map(|i| format!("view-{i:03}.png")).collect();
+    // Each view's noise has its own stream: the views render in parallel, the same
+    // bytes whatever the number of threads.
+    poses
+        .par_iter()
+        .zip(&names)
+        .enumerate()
+        .map(|(i, (p, name))| -> Result<(), Failure> {
+            let mut r = ChaCha8Rng::seed_from_u64(
+                a.seed.wrapping_mul(1_000_003).wrapping_add(i as u64 + 1),
+            );
+            let px = scene::render_view(&cam, p, &target, a.noise, &mut r)?;
+            let path = a.out.join(name);
+            spotcal::render::to_gray8(&px, scene::WIDTH, scene::HEIGHT)
+                .map_err(|e| Failure::Compute(e.to_string()))?
+                .save(&path)
+                .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))
+        })
+        .collect::<Result<Vec<()>, Failure>>()?;
+    let views: Vec<serde_json::Value> = poses
+        .iter()
+        .zip(&names)
+        .map(|(p, name)| {
+            let normal = p.rotation * spotcal::geometry::nalgebra::Vector3::z();
+            json!({
+                "image": name,
+                "camera_from_target": io::rigid_json(p),
+                "tilt_deg": normal.z.abs().min(1.0).acos().to_degrees(),
+            })
+        })
+        .collect();
+    let mut truth = io::intrinsics_json(&cam);
+    if let Some(obj) = truth.as_object_mut() {
+        obj.insert("views".into(), json!(views));
+        obj.insert("target".into(), scene::target_json());
+        obj.insert("noise_dn".into(), json!(a.noise));
+        obj.insert("seed".into(), json!(a.seed));
+    }
+    let w = |name: &str, v: &serde_json::Value| {
+        io::write_json(v, Some(&a.out.join(name))).map_err(|e| Failure::Input(e.to_string()))
+    };
+    w("target.json", &scene::target_json())?;
+    w("truth.json", &truth)?;
+    eprintln!(
+        "camera-renders: {} view{}, target.json and truth.json in {}",
+        a.views,
+        if a.views == 1 { "" } else { "s" },
+        a.out.display()
+    );
+    Ok(())
+}
+
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+struct CameraStudyArgs {
+    /// Trials per tilt band (5 bands, 15 rendered views per trial, ~1 s per view), 1 to
+    /// 25.
+    #[arg(long, default_value_t = 4, value_parser = args::count(args::CAMERA_TRIALS))]
+    trials: usize,
+    /// Seed (ChaCha8).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder: study-camera.csv, study-camera-trials.csv, study-camera.svg.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn study_camera(a: &CameraStudyArgs) -> Result<(), Failure> {
+    use spotcal_tools::camera_study;
+    make_dir(&a.out)?;
+    let t = std::time::Instant::now();
+    let trials = camera_study::run(a.seed, a.trials, true)?;
+    let rows = camera_study::summary(&trials);
+    camera_study::write(&trials, &rows, &a.out).map_err(Failure::Input)?;
+    print!("{}", camera_study::markdown(&rows));
+    let failed: usize = rows.iter().map(|r| r.trials - r.ok).sum();
+    if failed > 0 {
+        eprintln!(
+            "study-camera: {failed} calibrations failed (their reasons in study-camera-trials.csv)"
+        );
+    }
+    if rows.iter().all(|r| r.ok == 0) {
+        return Err(Failure::Compute(
+            "study-camera: every calibration failed".into(),
+        ));
+    }
+    eprintln!(
+        "study-camera: wrote {} in {:.0} s",
+        a.out.display(),
+        t.elapsed().as_secs_f64()
+    );
+    Ok(())
 }
 
 #[derive(clap::Args)]
@@ -582,6 +721,8 @@ fn main() -> ExitCode {
         Command::StudyPlanar(a) => study_planar(a),
         Command::NoiseStudy(c) => noise_study(c),
         Command::StudyPdtpm(a) => study_pdtpm(a),
+        Command::StudyCamera(a) => study_camera(a),
+        Command::CameraRenders(a) => camera_renders(a),
         // Generators: their failures are the scene's or the output's (bad input).
         Command::HomographyPairs(a) => homography_pairs(a).map_err(Failure::Input),
         Command::RenderLeds(a) => render_leds(a).map_err(Failure::Input),

@@ -164,6 +164,14 @@ fn huge_counts_are_refused_before_allocation() {
             ],
             "--strays",
         ),
+        (
+            vec!["camera-renders", "--views", "1e11", "--out", &out],
+            "--views",
+        ),
+        (
+            vec!["study-camera", "--trials", "1e11", "--out", &out],
+            "--trials",
+        ),
         // Beyond u64 too.
         (
             vec!["homography-pairs", "--n", "1000000000000000000000000000000"],
@@ -240,6 +248,14 @@ fn zero_counts_are_refused_not_tabulated() {
             vec!["pdtpm-measurements", "--poses", "0", "--out", &out],
             "--poses",
         ),
+        (
+            vec!["camera-renders", "--views", "0", "--out", &out],
+            "--views",
+        ),
+        (
+            vec!["study-camera", "--trials", "0", "--out", &out],
+            "--trials",
+        ),
         (vec!["homography-pairs", "--n", "2.5"], "--n"),
         (vec!["homography-pairs", "--n", "many"], "--n"),
     ];
@@ -289,6 +305,11 @@ fn help_and_version_still_print_and_document_the_ranges() {
         (&["laser-samples"][..], &["1 to 1000"][..]),
         (&["pdtpm-measurements"][..], &["1 to 100000"][..]),
         (&["render-leds"][..], &["0 to 100000"][..]),
+        (
+            &["camera-renders"][..],
+            &["1 to 200", "0 to 80", "0 to 100"][..],
+        ),
+        (&["study-camera"][..], &["1 to 25"][..]),
     ] {
         let mut args = cmd.to_vec();
         args.push("--help");
@@ -382,6 +403,8 @@ fn an_unwritable_output_is_bad_input() {
     let under = file.join("out");
     for args in [
         vec!["study-planar", "--trials", "1", "--out"],
+        vec!["study-camera", "--trials", "1", "--out"],
+        vec!["camera-renders", "--views", "1", "--out"],
         vec![
             "demo",
             "--poses",
