@@ -1,6 +1,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 //! `camera/calibrate_15x70`: `calibrate_points` on 15 views of 70 circles (k1 k2, no
 //! cross-validation): Zhang's closed form, the outlier pass and the bundle adjustments.
+//! `camera/calibrate_15x70_auto`: the same with `--model auto` (four models, each
+//! cross-validated over the 15 views).
 //! OpenCV's `calibrateCamera` on the same points: `tools/opencv_baseline/
 //! calibrate_baseline.py` on the output of `cargo run --release -p spotcal-camera
 //! --example dump_points`.
@@ -21,6 +23,12 @@ fn bench(c: &mut Criterion) {
         .cross_validate(false);
     c.bench_function("camera/calibrate_15x70", |b| {
         b.iter(|| calibrate_points(&views, &target, [data::W, data::H], &config).unwrap())
+    });
+    // What `spotcal camera calibrate` does by default: every model cross-validated
+    // (leave one view out), the best kept.
+    let auto = CalibrationConfig::default().auto_model();
+    c.bench_function("camera/calibrate_15x70_auto", |b| {
+        b.iter(|| calibrate_points(&views, &target, [data::W, data::H], &auto).unwrap())
     });
 }
 

@@ -476,20 +476,21 @@ fn reject_outliers(
     if !dropped.is_empty() {
         f = robust(&clean)?;
     }
-    let mut removed: Vec<Vec<usize>> = vec![Vec::new(); clean.len()];
-    for _ in 0..2 {
+    // Every kept view's centres: each pass judges all of them against the latest fit,
+    // so a centre flagged while a displaced neighbour still pulled its view's pose is
+    // taken back once that neighbour is out.
+    let full = clean.clone();
+    let full_bundle = Bundle::new(&full, &target.points, target.radius, model);
+    let mut residuals = vec![0.0; full_bundle.residual_count()];
+    let mut removed: Vec<Vec<usize>> = vec![Vec::new(); full.len()];
+    for _ in 0..3 {
         // Residual lengths in units of each centre's noise.
-        let norms: Vec<f64> = f
-            .report
-            .residuals
-            .as_slice()
+        full_bundle.residuals(&f.x, &mut residuals)?;
+        let norms: Vec<f64> = residuals
             .chunks(2)
             .map(|r| (r[0] * r[0] + r[1] * r[1]).sqrt())
             .collect();
-        let point_sigmas: Vec<f64> = clean
-            .iter()
-            .flat_map(|v| v.sigmas.iter().copied())
-            .collect();
+        let point_sigmas: Vec<f64> = full.iter().flat_map(|v| v.sigmas.iter().copied()).collect();
         let mut sorted = norms.clone();
         sorted.sort_by(f64::total_cmp);
         let sigma = sorted[sorted.len() / 2] / (2.0 * std::f64::consts::LN_2).sqrt();
@@ -497,27 +498,27 @@ fn reject_outliers(
         // noise-free data the residuals are the model's own 1e-6 px).
         let limit = |i: usize| (OUTLIER_SIGMAS * sigma).max(OUTLIER_FLOOR_PX / point_sigmas[i]);
         let mut at = 0;
-        let mut any = false;
-        for (v, view) in clean.iter_mut().enumerate() {
+        let mut changed = false;
+        for (v, view) in full.iter().enumerate() {
             let n = view.indices.len();
-            let keep: Vec<bool> = (at..at + n).map(|i| norms[i] <= limit(i)).collect();
+            let mut keep: Vec<bool> = (at..at + n).map(|i| norms[i] <= limit(i)).collect();
             at += n;
             // A view keeps at least the points a homography needs (else it is all
             // outliers, and the pose's fit says nothing).
             if keep.iter().filter(|&&k| k).count() < 4 {
-                continue;
+                keep = vec![true; n];
             }
-            if keep.iter().any(|&k| !k) {
-                any = true;
-                for (k, &ok) in keep.iter().enumerate() {
-                    if !ok {
-                        removed[v].push(view.indices[k]);
-                    }
-                }
-                *view = view.filtered(&keep);
+            let out: Vec<usize> = (0..n)
+                .filter(|&k| !keep[k])
+                .map(|k| view.indices[k])
+                .collect();
+            if out != removed[v] {
+                changed = true;
+                removed[v] = out;
+                clean[v] = view.filtered(&keep);
             }
         }
-        if !any {
+        if !changed {
             break;
         }
         f = refit(&clean, target, model, Loss::Squared, &f.x)?;

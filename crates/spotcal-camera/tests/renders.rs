@@ -234,3 +234,89 @@ fn rendered_monte_carlo() {
     assert!(used as f64 >= 0.99 * views as f64);
     assert!(mean_proj <= 0.025);
 }
+
+/// Issue 15 on renders: 5 % of the detected centres displaced by 2-20 px. At least 95 %
+/// of them are flagged (left out by the identification's gate or as outliers of the fit)
+/// and the intrinsics stay within 1.5 sigma of the clean solve.
+#[test]
+fn displaced_centres_on_renders_are_flagged() {
+    let cam = truth();
+    let target = Target::circle_grid(7, 10, 25.0, 7.0).unwrap().dark(false);
+    let mut rng = ChaCha8Rng::seed_from_u64(15_16);
+    let poses: Vec<Isometry3<f64>> = (0..15).map(|_| pose(&mut rng)).collect();
+    let clean: Vec<Vec<Spot>> = poses
+        .iter()
+        .map(|p| shoot(&cam, p, &target, 0.75, &mut rng))
+        .collect();
+    let mut dirty = clean.clone();
+    let mut displaced: Vec<(usize, Point2<f64>)> = Vec::new();
+    for (v, spots) in dirty.iter_mut().enumerate() {
+        for s in spots.iter_mut() {
+            if rng.random_range(0.0..1.0) < 0.05 {
+                let len = rng.random_range(2.0..20.0);
+                let angle: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                s.centre += nalgebra::Vector2::new(len * angle.cos(), len * angle.sin());
+                displaced.push((v, s.centre));
+            }
+        }
+    }
+    let config = CalibrationConfig::default()
+        .model(DistortionModel::K1K2)
+        .cross_validate(false);
+    let a_refs: Vec<&[Spot]> = clean.iter().map(Vec::as_slice).collect();
+    let b_refs: Vec<&[Spot]> = dirty.iter().map(Vec::as_slice).collect();
+    let a = calibrate(&a_refs, &target, [W, H], &config).unwrap();
+    let b = calibrate(&b_refs, &target, [W, H], &config).unwrap();
+    // A displaced centre is flagged when the fit did not use it: the identification's
+    // gate left it out (it is not among the view's identified circles) or the fit
+    // called it an outlier.
+    let in_fit = |v: usize, at: &Point2<f64>| {
+        let view = &b.views[v];
+        view.identified
+            .iter()
+            .zip(&view.centres)
+            .any(|(i, c)| !view.outliers.contains(i) && (c - at).norm() < 1e-9)
+    };
+    let flagged = displaced.iter().filter(|(v, at)| !in_fit(*v, at)).count();
+    let gated = displaced
+        .iter()
+        .filter(|(v, at)| !b.views[*v].centres.iter().any(|c| (c - at).norm() < 1e-9))
+        .count();
+    let (ka, kb) = (a.camera.intrinsics, b.camera.intrinsics);
+    let (da, db) = (
+        a.camera.distortion.to_opencv(),
+        b.camera.distortion.to_opencv(),
+    );
+    let ea = [ka.fu, ka.fv, ka.u0, ka.v0, da[0], da[1]];
+    let eb = [kb.fu, kb.fv, kb.u0, kb.v0, db[0], db[1]];
+    let sd = a.std();
+    let moved: Vec<f64> = (0..6).map(|i| (eb[i] - ea[i]) / sd[i]).collect();
+    let used = b.views.iter().filter(|v| v.used).count();
+    let outliers: usize = b.views.iter().map(|v| v.outliers.len()).sum();
+    // No centre that was not displaced is called an outlier.
+    let false_flags = b
+        .views
+        .iter()
+        .enumerate()
+        .flat_map(|(v, view)| {
+            view.identified
+                .iter()
+                .zip(&view.centres)
+                .filter(|(i, _)| view.outliers.contains(i))
+                .map(move |(_, c)| (v, *c))
+        })
+        .filter(|(v, c)| {
+            !displaced
+                .iter()
+                .any(|(w, at)| w == v && (at - c).norm() < 1e-9)
+        })
+        .count();
+    eprintln!(
+        "renders: {} displaced, {flagged} flagged ({gated} by the identification's gate, {outliers} outliers of the fit); {used} views used; moved {moved:.2?} sigma",
+        displaced.len()
+    );
+    assert_eq!(used, 15);
+    assert!(flagged as f64 >= 0.95 * displaced.len() as f64);
+    assert_eq!(false_flags, 0);
+    assert!(moved.iter().all(|m| m.abs() <= 1.5), "{moved:?}");
+}
