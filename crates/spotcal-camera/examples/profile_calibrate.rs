@@ -1,4 +1,5 @@
-//! Runs the `camera/calibrate_15x70` bench's calibration 20 times (for a profiler).
+//! Runs the `camera/calibrate_15x70` bench's calibration 20 times (for a profiler); with
+//! the argument `auto`, that of `camera/calibrate_15x70_auto`.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 #[path = "../benches/support/data.rs"]
@@ -11,9 +12,14 @@ fn main() {
     let mut target = Target::circle_grid(7, 10, 25.0, 7.0).unwrap();
     target.points = points;
     target.radius = radius;
-    let config = CalibrationConfig::default()
-        .model(DistortionModel::K1K2)
-        .cross_validate(false);
+    // `profile_calibrate auto`: the default `--model auto` (every model cross-validated).
+    let config = if std::env::args().nth(1).as_deref() == Some("auto") {
+        CalibrationConfig::default().auto_model()
+    } else {
+        CalibrationConfig::default()
+            .model(DistortionModel::K1K2)
+            .cross_validate(false)
+    };
     for _ in 0..20 {
         std::hint::black_box(
             calibrate_points(&views, &target, [data::W, data::H], &config).unwrap(),

@@ -270,8 +270,19 @@ fn refit(
     loss: Loss,
     start: &nalgebra::DVector<f64>,
 ) -> Result<Fit> {
+    refit_to(data, target, model, start, &solver::Options::new(loss))
+}
+
+/// [`refit`] with the solver's options.
+fn refit_to(
+    data: &[ViewData],
+    target: &Target,
+    model: DistortionModel,
+    start: &nalgebra::DVector<f64>,
+    options: &solver::Options,
+) -> Result<Fit> {
     let bundle = Bundle::new(data, &target.points, target.radius, model);
-    let report = solver::solve(&bundle, start.clone(), &solver::Options::new(loss))?;
+    let report = solver::solve(&bundle, start.clone(), options)?;
     Ok(Fit {
         x: report.params.clone(),
         report,
@@ -343,12 +354,16 @@ fn cross_validate(
             .filter(|(i, _)| *i < ni || (*i - ni) / 6 != k)
             .map(|(_, v)| *v)
             .collect();
-        let f = refit(
+        // To 1 % of the fold's sigmas: the held-out error and the jackknife's spread (of
+        // the order of a sigma) change by far less than that.
+        let mut options = solver::Options::new(Loss::Squared);
+        options.tolerance = 1e-2;
+        let f = refit_to(
             &rest,
             target,
             model,
-            Loss::Squared,
             &nalgebra::DVector::from_vec(start),
+            &options,
         )?;
         estimates.push(f.x.as_slice()[..ni].to_vec());
         let camera = camera_of(f.x.as_slice(), model)?;
