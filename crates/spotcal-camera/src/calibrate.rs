@@ -190,10 +190,7 @@ pub fn calibrate(
             .collect();
         views.push(
             identify::in_image(&obs, &layout, &config.identify)
-                .map(|id| {
-                    ambiguous[v] = id.ambiguous;
-                    id
-                })
+                .inspect(|id| ambiguous[v] = id.ambiguous)
                 .map(|id| ViewData {
                     indices: id.matches.iter().map(|m| m.led).collect(),
                     pixels: id.matches.iter().map(|m| spots[m.spot].centre).collect(),
