@@ -242,7 +242,7 @@ fn rendered_monte_carlo() {
 fn displaced_centres_on_renders_are_flagged() {
     let cam = truth();
     let target = Target::circle_grid(7, 10, 25.0, 7.0).unwrap().dark(false);
-    let mut rng = ChaCha8Rng::seed_from_u64(15_16);
+    let mut rng = ChaCha8Rng::seed_from_u64(1516);
     let poses: Vec<Isometry3<f64>> = (0..15).map(|_| pose(&mut rng)).collect();
     let clean: Vec<Vec<Spot>> = poses
         .iter()
