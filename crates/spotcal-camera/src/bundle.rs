@@ -12,7 +12,7 @@ use nalgebra::{
 use spotcal_geometry::camera::Distortion;
 
 use crate::model::{
-    CircleImage, DistortionModel, INTRINSIC_BASE, PlaneMap, camera_of, distorted_centre,
+    CircleImage, Fitted, INTRINSIC_BASE, PlaneMap, camera_of, distorted_centre,
     distorted_centre_derivatives,
 };
 use crate::{CameraError, Result};
@@ -51,7 +51,7 @@ pub(crate) struct Bundle<'a> {
     pub(crate) views: &'a [ViewData],
     pub(crate) points: &'a [Point2<f64>],
     pub(crate) radius: f64,
-    pub(crate) model: DistortionModel,
+    pub(crate) model: Fitted,
     /// Residual offset of each view's first point.
     offsets: Vec<usize>,
     residuals: usize,
@@ -62,7 +62,7 @@ impl<'a> Bundle<'a> {
         views: &'a [ViewData],
         points: &'a [Point2<f64>],
         radius: f64,
-        model: DistortionModel,
+        model: Fitted,
     ) -> Self {
         let mut offsets = Vec::with_capacity(views.len());
         let mut n = 0;
@@ -81,7 +81,7 @@ impl<'a> Bundle<'a> {
     }
 
     pub(crate) fn intrinsic_count(&self) -> usize {
-        INTRINSIC_BASE + self.model.coefficients().len()
+        self.model.intrinsic_count()
     }
 
     fn pose_offset(&self, view: usize) -> usize {
@@ -123,8 +123,8 @@ impl<'a> Bundle<'a> {
     }
 }
 
-/// The most intrinsic parameters: fx, fy, cx, cy and five coefficients.
-pub(crate) const MAX_INTRINSICS: usize = INTRINSIC_BASE + 5;
+/// The most intrinsic parameters: fx, fy, cx, cy, five coefficients and the skew.
+pub(crate) const MAX_INTRINSICS: usize = INTRINSIC_BASE + 6;
 
 /// One centre's weighted residual and Jacobian blocks: by the intrinsics (2 x
 /// [`MAX_INTRINSICS`], the first `intrinsic_count` columns used) and by its view's pose
@@ -178,6 +178,8 @@ impl Bundle<'_> {
         let cam = camera_of(x.as_slice(), self.model)?;
         let coeffs = self.model.coefficients();
         let (fx, fy) = (x[0], x[1]);
+        let skew = cam.intrinsics.skew;
+        let skew_index = self.model.skew_index();
         // The distortion with each estimated coefficient moved forward (the correction
         // term's derivatives by the coefficients). The step is large next to the
         // correction's rounding (its inner differences leave about 1e-14) and small
@@ -223,8 +225,12 @@ impl Bundle<'_> {
                 by_intrinsics[(0, 2)] = 1.0;
                 by_intrinsics[(1, 3)] = 1.0;
                 for (slot, &i) in coeffs.iter().enumerate() {
-                    by_intrinsics[(0, INTRINSIC_BASE + slot)] = fx * by_coeffs[(0, i)];
+                    by_intrinsics[(0, INTRINSIC_BASE + slot)] =
+                        fx * by_coeffs[(0, i)] + skew * by_coeffs[(1, i)];
                     by_intrinsics[(1, INTRINSIC_BASE + slot)] = fy * by_coeffs[(1, i)];
+                }
+                if let Some(s) = skew_index {
+                    by_intrinsics[(0, s)] = f.y;
                 }
                 let mut by_pose = SMatrix::<f64, 2, 6>::zeros();
                 for (p, (step, plus, minus)) in moved.iter().enumerate() {
@@ -232,7 +238,7 @@ impl Bundle<'_> {
                     let ds = (plus[k].shape - minus[k].shape) / (2.0 * step);
                     let d = by_centre * dc
                         + by_shape * Vector3::new(ds[(0, 0)], ds[(0, 1)], ds[(1, 1)]);
-                    by_pose[(0, p)] = fx * d.x;
+                    by_pose[(0, p)] = fx * d.x + skew * d.y;
                     by_pose[(1, p)] = fy * d.y;
                 }
                 each(
@@ -274,6 +280,7 @@ impl Bundle<'_> {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+    use crate::model::DistortionModel;
 
     /// The blocks' Jacobian against central differences of the residuals, on a strongly
     /// distorted camera with large discs (the curvature term at its largest).
@@ -292,7 +299,10 @@ mod tests {
                 UnitQuaternion::from_scaled_axis(Vector3::new(-0.3, 0.6, -0.2)),
             ),
         ];
-        for model in DistortionModel::ALL {
+        let specs = DistortionModel::ALL
+            .iter()
+            .flat_map(|&model| [false, true].map(|skew| Fitted { model, skew }));
+        for model in specs {
             let views: Vec<ViewData> = (0..2)
                 .map(|v| ViewData {
                     indices: (0..points.len()).collect(),
@@ -306,15 +316,18 @@ mod tests {
             let mut intrinsics = vec![1000.0, 990.0, 640.0, 480.0];
             let all = [-0.25, 0.1, 0.002, -0.001, 0.02];
             intrinsics.extend(model.coefficients().iter().map(|&i| all[i]));
+            if model.skew {
+                intrinsics.push(3.0);
+            }
             let x = bundle.pack(&intrinsics, &poses);
             let j = bundle.dense_jacobian(&x).unwrap();
             let (m, n) = (bundle.residual_count(), bundle.parameter_count());
             let (mut rp, mut rm) = (vec![0.0; m], vec![0.0; m]);
-            let ni = bundle.intrinsic_count();
             for c in 0..n {
                 // The coefficients by a large step: the curvature term's own differences
                 // leave about 1e-14 of rounding, which a small step would amplify.
-                let step = if (INTRINSIC_BASE..ni).contains(&c) {
+                let coefficient = INTRINSIC_BASE..INTRINSIC_BASE + model.coefficients().len();
+                let step = if coefficient.contains(&c) {
                     1e-4
                 } else {
                     1e-6 * x[c].abs().max(1e-3)

@@ -9,7 +9,7 @@ use spotcal_planar::identify::{self, IdentifyConfig, Observation};
 use spotcal_spots::Spot;
 
 use crate::bundle::{Bundle, ViewData};
-use crate::model::{DistortionModel, INTRINSIC_BASE, camera_of};
+use crate::model::{DistortionModel, Fitted, INTRINSIC_BASE, camera_of};
 use crate::target::Target;
 use crate::{CameraError, Result, solver, zhang};
 
@@ -26,7 +26,7 @@ pub enum ModelChoice {
 
 /// Calibration options. Build by value; defaults: [`ModelChoice::Auto`],
 /// cross-validation on, the default [`IdentifyConfig`], 0.05 px for spots without a
-/// centre uncertainty.
+/// centre uncertainty, no skew.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub struct CalibrationConfig {
@@ -39,6 +39,10 @@ pub struct CalibrationConfig {
     pub identify: IdentifyConfig,
     /// Standard deviation of a spot centre without one, px.
     pub fallback_sigma_px: f64,
+    /// Fit the skew (`K[0][1]`) too. Off by default: a sensor's pixels are square to
+    /// far better than a calibration resolves (OpenCV and mrcal fix it at 0); its
+    /// standard deviation is the last of [`CameraCalibration::std`].
+    pub skew: bool,
 }
 
 impl Default for CalibrationConfig {
@@ -48,6 +52,7 @@ impl Default for CalibrationConfig {
             cross_validate: true,
             identify: IdentifyConfig::default(),
             fallback_sigma_px: 0.05,
+            skew: false,
         }
     }
 }
@@ -71,6 +76,11 @@ impl CalibrationConfig {
     /// Set the identification options.
     pub fn identify(mut self, i: IdentifyConfig) -> Self {
         self.identify = i;
+        self
+    }
+    /// Fit the skew (or not).
+    pub fn skew(mut self, on: bool) -> Self {
+        self.skew = on;
         self
     }
 }
@@ -118,9 +128,11 @@ pub struct CameraCalibration {
     pub camera: Camera,
     /// The model fitted.
     pub model: DistortionModel,
+    /// The skew was fitted (else held at 0).
+    pub skew: bool,
     /// RMS over all used points of the distance between detected and modelled centres, px.
     pub rms_px: f64,
-    /// Covariance of (fx, fy, cx, cy, the model's coefficients): the fit's
+    /// Covariance of (fx, fy, cx, cy, the model's coefficients, the skew when fitted): the fit's
     /// ([`Self::fit_covariance`]) times [`Self::variance_inflation`].
     pub covariance: DMatrix<f64>,
     /// The fit's covariance, from its residuals (`s^2 (J^T J)^-1`, the poses
@@ -159,7 +171,8 @@ pub struct CrossValidation {
 }
 
 impl CameraCalibration {
-    /// Standard deviations of (fx, fy, cx, cy, the model's coefficients).
+    /// Standard deviations of (fx, fy, cx, cy, the model's coefficients, the skew when
+    /// fitted).
     pub fn std(&self) -> Vec<f64> {
         (0..self.covariance.nrows())
             .map(|i| self.covariance[(i, i)].max(0.0).sqrt())
@@ -254,7 +267,7 @@ fn fit(
     target: &Target,
     centre: (f64, f64),
     scale: f64,
-    model: DistortionModel,
+    model: Fitted,
 ) -> Result<Fit> {
     fit_with(data, target, centre, scale, model, Loss::Squared)
 }
@@ -263,7 +276,7 @@ fn fit(
 fn refit(
     data: &[ViewData],
     target: &Target,
-    model: DistortionModel,
+    model: Fitted,
     loss: Loss,
     start: &nalgebra::DVector<f64>,
 ) -> Result<Fit> {
@@ -274,7 +287,7 @@ fn refit(
 fn refit_to(
     data: &[ViewData],
     target: &Target,
-    model: DistortionModel,
+    model: Fitted,
     start: &nalgebra::DVector<f64>,
     options: &solver::Options,
 ) -> Result<Fit> {
@@ -291,7 +304,7 @@ fn fit_with(
     target: &Target,
     centre: (f64, f64),
     scale: f64,
-    model: DistortionModel,
+    model: Fitted,
     loss: Loss,
 ) -> Result<Fit> {
     let homographies: Vec<nalgebra::Matrix3<f64>> = data
@@ -317,6 +330,9 @@ fn fit_with(
     let bundle = Bundle::new(data, &target.points, target.radius, model);
     let mut intrinsics: Vec<f64> = k0.to_vec();
     intrinsics.extend(std::iter::repeat_n(0.0, model.coefficients().len()));
+    if model.skew {
+        intrinsics.push(0.0);
+    }
     let report = solver::solve(&bundle, bundle.pack(&intrinsics, &poses), &options)?;
     Ok(Fit {
         x: report.params.clone(),
@@ -330,11 +346,11 @@ fn fit_with(
 fn cross_validate(
     data: &[ViewData],
     target: &Target,
-    model: DistortionModel,
+    model: Fitted,
     full: &nalgebra::DVector<f64>,
 ) -> Result<CrossValidation> {
     let n = data.len();
-    let ni = INTRINSIC_BASE + model.coefficients().len();
+    let ni = model.intrinsic_count();
     let mut per_view = Vec::with_capacity(n);
     let mut estimates: Vec<Vec<f64>> = Vec::with_capacity(n);
     let (mut ss, mut count) = (0.0, 0usize);
@@ -378,7 +394,7 @@ fn cross_validate(
         })
         .collect();
     Ok(CrossValidation {
-        model,
+        model: model.model,
         heldout_rms_px: (ss / count.max(1) as f64).sqrt(),
         per_view_rms_px: per_view,
         jackknife_std,
@@ -437,7 +453,7 @@ fn reject_outliers(
     target: &Target,
     centre: (f64, f64),
     scale: f64,
-    model: DistortionModel,
+    model: Fitted,
 ) -> Result<Rejection> {
     // 1 px in the residuals' units (each in units of its centre's noise).
     let unit = {
@@ -631,10 +647,14 @@ fn calibrate_identified(
     let scale = f64::from(w.max(h)) / 2.0;
     // Outlying centres out first (a flexible model for auto: it must not call a
     // distortion an outlier).
-    let rejection_model = match config.model {
+    let fitted = |model: DistortionModel| Fitted {
+        model,
+        skew: config.skew,
+    };
+    let rejection_model = fitted(match config.model {
         ModelChoice::Fixed(m) => m,
         ModelChoice::Auto => DistortionModel::K1K2,
-    };
+    });
     // Outliers are found at equal weights (the median centre noise): on real photos the
     // centres' own noise is a fraction of what the model leaves (the print, the lens).
     let mut all_sigmas: Vec<f64> = data.iter().flat_map(|d| d.sigmas.iter().copied()).collect();
@@ -706,7 +726,7 @@ fn calibrate_identified(
         .collect();
     // A model's fit to all the views: from the equal-weight solution when it is of that
     // model (a few iterations), else from the closed form.
-    let full_fit = |m: DistortionModel| {
+    let full_fit = |m: Fitted| {
         if m == rejection_model {
             refit(&data, target, m, Loss::Squared, &plain.x)
         } else {
@@ -716,6 +736,7 @@ fn calibrate_identified(
     // The model: given, or the one that predicts held-out views best.
     let (model, cross_validation, candidates, Fit { x, report }) = match config.model {
         ModelChoice::Fixed(m) => {
+            let m = fitted(m);
             let f = full_fit(m)?;
             let cv = if config.cross_validate && data.len() > MIN_VIEWS {
                 Some(cross_validate(&data, target, m, &f.x)?)
@@ -734,6 +755,7 @@ fn calibrate_identified(
             let mut all = Vec::new();
             let mut fits = Vec::new();
             for m in DistortionModel::ALL {
+                let m = fitted(m);
                 // A model the views cannot determine is no candidate.
                 let Ok(f) = full_fit(m) else { continue };
                 if let Ok(cv) = cross_validate(&data, target, m, &f.x) {
@@ -755,7 +777,7 @@ fn calibrate_identified(
                 });
             };
             let cv = all[best].clone();
-            (cv.model, Some(cv), all, fits.swap_remove(best))
+            (fitted(cv.model), Some(cv), all, fits.swap_remove(best))
         }
     };
     let bundle = Bundle::new(&data, &target.points, target.radius, model);
@@ -827,7 +849,8 @@ fn calibrate_identified(
     }
     Ok(CameraCalibration {
         camera,
-        model,
+        model: model.model,
+        skew: model.skew,
         cross_validation,
         candidates,
         rms_px: (ss / points as f64).sqrt(),

@@ -46,12 +46,37 @@ impl DistortionModel {
 }
 
 /// Intrinsic parameters in the bundle's order: fx, fy, cx, cy, then the model's
-/// distortion coefficients.
+/// distortion coefficients, then the skew when it is fitted.
 pub(crate) const INTRINSIC_BASE: usize = 4;
 
+/// What the bundle fits besides the poses: a distortion model, and the skew or not.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Fitted {
+    pub(crate) model: DistortionModel,
+    pub(crate) skew: bool,
+}
+
+impl Fitted {
+    pub(crate) fn coefficients(&self) -> &'static [usize] {
+        self.model.coefficients()
+    }
+
+    /// fx, fy, cx, cy, the coefficients, the skew.
+    pub(crate) fn intrinsic_count(&self) -> usize {
+        INTRINSIC_BASE + self.coefficients().len() + usize::from(self.skew)
+    }
+
+    /// The skew's index in the intrinsics, when fitted.
+    pub(crate) fn skew_index(&self) -> Option<usize> {
+        self.skew
+            .then(|| INTRINSIC_BASE + self.coefficients().len())
+    }
+}
+
 /// The camera of a parameter vector's intrinsic part.
-pub(crate) fn camera_of(x: &[f64], model: DistortionModel) -> Result<Camera> {
-    let k = Intrinsics::new(x[0], x[1], 0.0, x[2], x[3])?;
+pub(crate) fn camera_of(x: &[f64], model: Fitted) -> Result<Camera> {
+    let skew = model.skew_index().map_or(0.0, |i| x[i]);
+    let k = Intrinsics::new(x[0], x[1], skew, x[2], x[3])?;
     let mut d = [0.0; 5];
     for (slot, &i) in model.coefficients().iter().enumerate() {
         d[i] = x[INTRINSIC_BASE + slot];

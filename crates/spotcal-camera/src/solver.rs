@@ -377,7 +377,12 @@ mod tests {
 
     use super::*;
     use crate::bundle::ViewData;
-    use crate::model::{DistortionModel, PlaneMap, camera_of, distorted_centre};
+    use crate::model::{DistortionModel, Fitted, PlaneMap, camera_of, distorted_centre};
+
+    const K1K2: Fitted = Fitted {
+        model: DistortionModel::K1K2,
+        skew: false,
+    };
 
     /// Three views of a 6 x 5 grid through a distorted camera, their centres the
     /// model's plus a fixed pseudo-random pattern of 0.01-px errors.
@@ -395,7 +400,7 @@ mod tests {
             })
             .collect();
         let truth = [1000.0, 990.0, 640.0, 480.0, -0.25, 0.1];
-        let cam = camera_of(&truth, DistortionModel::K1K2).unwrap();
+        let cam = camera_of(&truth, K1K2).unwrap();
         let mut e = 0.3f64;
         let views: Vec<ViewData> = poses
             .iter()
@@ -420,7 +425,7 @@ mod tests {
                 }
             })
             .collect();
-        let bundle = Bundle::new(&views, &points, 9.0, DistortionModel::K1K2);
+        let bundle = Bundle::new(&views, &points, 9.0, K1K2);
         let x = bundle.pack(&truth, &poses);
         (points, views, x)
     }
@@ -431,7 +436,7 @@ mod tests {
     #[test]
     fn converges_and_its_covariance_is_the_dense_one() {
         let (points, views, truth) = scene();
-        let bundle = Bundle::new(&views, &points, 9.0, DistortionModel::K1K2);
+        let bundle = Bundle::new(&views, &points, 9.0, K1K2);
         let options = Options::new(Loss::Squared);
         let a = solve(&bundle, truth.clone(), &options).unwrap();
         let mut start = truth.clone();

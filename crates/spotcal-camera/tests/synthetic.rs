@@ -391,3 +391,45 @@ fn a_view_mostly_of_outliers_is_left_out() {
     assert!(cal.views[9].outliers.len() >= 3);
     assert_eq!(cal.views.iter().filter(|v| v.used).count(), 14);
 }
+
+/// The skew, when asked for: a camera with 1.5 px of skew comes back within its sigmas
+/// (and the skew's sigma is the last of `std`); on the zero-skew truth the fitted skew is
+/// within its sigmas of 0. Without it the skewed camera's fx and cx are off.
+#[test]
+fn the_skew_is_fitted_when_asked() {
+    let mut rng = ChaCha8Rng::seed_from_u64(1519);
+    let target = target();
+    let poses = poses(&mut rng, (10.0, 60.0));
+    let base = truth();
+    for true_skew in [1.5, 0.0] {
+        let k = Intrinsics::new(1100.0, 1100.0, true_skew, 641.3, 478.2).unwrap();
+        let cam = Camera::new(k, base.distortion);
+        let data = views(&cam, &poses, &target, 0.01, &mut rng);
+        let cal = calibrate_points(&data, &target, [W, H], &config().skew(true)).unwrap();
+        let sd = cal.std();
+        assert!(cal.skew);
+        assert_eq!(sd.len(), 7);
+        let got = cal.camera.intrinsics;
+        let errs = [
+            (got.fu - 1100.0, sd[0]),
+            (got.fv - 1100.0, sd[1]),
+            (got.u0 - 641.3, sd[2]),
+            (got.v0 - 478.2, sd[3]),
+            (got.skew - true_skew, sd[6]),
+        ];
+        eprintln!("skew {true_skew}: errors and sigmas {errs:.4?}");
+        for (e, s) in errs {
+            assert!(e.abs() < 4.0 * s, "{e} vs sigma {s}");
+        }
+        if true_skew != 0.0 {
+            let plain = calibrate_points(&data, &target, [W, H], &config()).unwrap();
+            assert!(!plain.skew && plain.camera.intrinsics.skew == 0.0);
+            assert!(
+                plain.rms_px > 2.0 * cal.rms_px,
+                "{} vs {}",
+                plain.rms_px,
+                cal.rms_px
+            );
+        }
+    }
+}

@@ -441,3 +441,39 @@ fn a_failed_calibration_writes_no_plot() {
     );
     assert!(!plot.exists());
 }
+
+/// `--skew`: the report says the skew was fitted, gives its sigma, and puts it in the
+/// camera matrix; without it the skew is 0 and has no sigma.
+#[test]
+fn skew_is_fitted_on_request() {
+    let Some(photos) = photos() else {
+        return;
+    };
+    let t = target();
+    let run = |extra: &[&str]| {
+        let mut args: Vec<String> = ["camera", "calibrate", "--model", "k1", "--target"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        args.push(t.display().to_string());
+        args.extend(photos.iter().cloned());
+        args.extend(extra.iter().map(|s| s.to_string()));
+        let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+        json(&spotcal(&argv))
+    };
+    let with = run(&["--skew"]);
+    let without = run(&[]);
+    assert_eq!(with["skew_fitted"], true);
+    assert_eq!(without["skew_fitted"], false);
+    let s = with["std"]["skew"].as_f64().unwrap();
+    assert!(s > 0.0 && s.is_finite());
+    assert!(without["std"].get("skew").is_none());
+    assert_eq!(without["camera_matrix"][0][1].as_f64().unwrap(), 0.0);
+    let skew = with["camera_matrix"][0][1].as_f64().unwrap();
+    assert!(
+        skew != 0.0 && skew.abs() < 10.0 * s,
+        "skew {skew} sigma {s}"
+    );
+    // One parameter more fits at least as well.
+    assert!(with["rms_px"].as_f64().unwrap() <= without["rms_px"].as_f64().unwrap() + 1e-12);
+}

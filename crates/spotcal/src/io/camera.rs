@@ -141,10 +141,13 @@ pub fn camera_calibration_json(c: &CameraCalibration, images: &[String]) -> Valu
     if let Some(obj) = out.as_object_mut() {
         obj.insert("model".into(), json!(c.model.name()));
         obj.insert("rms_px".into(), json!(c.rms_px));
-        obj.insert(
-            "std".into(),
-            json!({"fx": sd[0], "fy": sd[1], "cx": sd[2], "cy": sd[3], "dist_coeffs": dist_std}),
-        );
+        let mut std =
+            json!({"fx": sd[0], "fy": sd[1], "cx": sd[2], "cy": sd[3], "dist_coeffs": dist_std});
+        if c.skew {
+            std["skew"] = json!(sd[4 + coeffs.len()]);
+        }
+        obj.insert("std".into(), std);
+        obj.insert("skew_fitted".into(), json!(c.skew));
         obj.insert("variance_inflation".into(), json!(c.variance_inflation));
         obj.insert("iterations".into(), json!(c.iterations));
         obj.insert("views".into(), Value::Array(views));

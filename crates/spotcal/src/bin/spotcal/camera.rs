@@ -60,6 +60,9 @@ pub(crate) struct CalibrateArgs {
     /// Format of the written calibration (stdout without `-o`).
     #[arg(long, value_enum, default_value = "spotcal")]
     format: FormatArg,
+    /// Fit the skew `camera_matrix[0][1]` too (else 0, as OpenCV and mrcal).
+    #[arg(long)]
+    skew: bool,
     /// Write a coverage and residual plot (SVG) here: every view's centres over the
     /// image with their residuals scaled up, outliers, and each view's RMS.
     #[arg(long, value_name = "FILE")]
@@ -112,7 +115,8 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
         ModelArg::K1 => CalibrationConfig::default().model(DistortionModel::K1),
         ModelArg::K1k2 => CalibrationConfig::default().model(DistortionModel::K1K2),
         ModelArg::Opencv5 => CalibrationConfig::default().model(DistortionModel::OpenCv5),
-    };
+    }
+    .skew(a.skew);
     let refs: Vec<&[Spot]> = spots.iter().map(Vec::as_slice).collect();
     let cal = calibrate(&refs, &target, size, &config).map_err(|e| match e {
         CameraError::NotEnoughViews { .. } | CameraError::Degenerate { .. } => {
