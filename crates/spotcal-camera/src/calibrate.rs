@@ -118,6 +118,11 @@ pub struct ViewReport {
     /// (mm), the camera's uncertainty included (the fit's joint covariance, scaled as
     /// [`CameraCalibration::covariance`]).
     pub pose_covariance: Option<nalgebra::Matrix6<f64>>,
+    /// Cross-covariance (ni x 6) of the intrinsics (in the order of
+    /// [`CameraCalibration::covariance`]) with this view's pose, scaled alike. With the
+    /// intrinsics' covariance `C` it completes the joint covariance: two views' poses
+    /// covary only through the camera, `cov(p_i, p_j) = X_i^T C^-1 X_j`.
+    pub intrinsics_pose_covariance: Option<DMatrix<f64>>,
 }
 
 /// A camera calibration.
@@ -826,6 +831,7 @@ fn calibrate_identified(
             camera_from_target: None,
             ambiguous: false,
             pose_covariance: None,
+            intrinsics_pose_covariance: None,
         })
         .collect();
     for v in outlier_views {
@@ -846,6 +852,7 @@ fn calibrate_identified(
                 crate::pose_only::residuals(&camera, &bundle.pose(x, k), d, target)?;
         }
         reports[v].pose_covariance = Some(full.poses[k] * inflation);
+        reports[v].intrinsics_pose_covariance = Some(&full.cross[k] * inflation);
     }
     Ok(CameraCalibration {
         camera,

@@ -330,6 +330,11 @@ pub(crate) struct Covariance {
     pub(crate) intrinsics: DMatrix<f64>,
     /// Each view's pose's (6 x 6), the intrinsics' uncertainty included.
     pub(crate) poses: Vec<Matrix6<f64>>,
+    /// Each view's cross-covariance of the intrinsics with its pose (ni x 6),
+    /// `-S^-1 W V^-1`. With these and the intrinsics' block the joint covariance is
+    /// whole: two poses covary only through the intrinsics,
+    /// `cov(p_i, p_j) = X_i^T C^-1 X_j` (`X` these blocks, `C` the intrinsics' block).
+    pub(crate) cross: Vec<DMatrix<f64>>,
 }
 
 impl Report {
@@ -354,18 +359,19 @@ impl Report {
         let s = 0.5 * (&s + s.transpose());
         let sinv = inverse_spd(&s, "the intrinsics")?;
         let k = self.variance_factor;
-        let poses = vinv
-            .iter()
-            .enumerate()
-            .map(|(j, inv)| {
-                let wv = &nm.w[j] * inv;
-                let extra = wv.transpose() * &sinv * &wv;
-                (inv + Matrix6::from_fn(|r, c| extra[(r, c)])) * k
-            })
-            .collect();
+        let mut poses = Vec::with_capacity(vinv.len());
+        let mut cross = Vec::with_capacity(vinv.len());
+        for (j, inv) in vinv.iter().enumerate() {
+            let wv = &nm.w[j] * inv;
+            let extra = wv.transpose() * &sinv * &wv;
+            poses.push((inv + Matrix6::from_fn(|r, c| extra[(r, c)])) * k);
+            let x = -(&sinv * &wv) * k;
+            cross.push(DMatrix::from_fn(x.nrows(), 6, |r, c| x[(r, c)]));
+        }
         Ok(Covariance {
             intrinsics: sinv * k,
             poses,
+            cross,
         })
     }
 }
@@ -466,6 +472,25 @@ mod tests {
             for c in 0..ni {
                 let scale = (dense[(r, r)] * dense[(c, c)]).sqrt();
                 assert!((cov.intrinsics[(r, c)] - dense[(r, c)]).abs() <= 1e-6 * scale);
+            }
+        }
+        for (v, x) in cov.cross.iter().enumerate() {
+            for r in 0..ni {
+                for c in 0..6 {
+                    let gc = ni + 6 * v + c;
+                    let scale = (dense[(r, r)] * dense[(gc, gc)]).sqrt();
+                    assert!((x[(r, c)] - dense[(r, gc)]).abs() <= 1e-6 * scale);
+                }
+            }
+        }
+        // Two poses through the intrinsics: X_i^T C^-1 X_j.
+        let cinv = cov.intrinsics.clone().try_inverse().unwrap();
+        let between = cov.cross[0].transpose() * &cinv * &cov.cross[2];
+        for r in 0..6 {
+            for c in 0..6 {
+                let (gr, gc) = (ni + r, ni + 12 + c);
+                let scale = (dense[(gr, gr)] * dense[(gc, gc)]).sqrt();
+                assert!((between[(r, c)] - dense[(gr, gc)]).abs() <= 1e-6 * scale);
             }
         }
         for (v, p) in cov.poses.iter().enumerate() {
