@@ -7,7 +7,7 @@ use spotcal_geometry::camera::Camera;
 use spotcal_geometry::lsq::Loss;
 
 use crate::closed_form::{ClosedForm, closed_form, rays};
-use crate::design::{check_finite, validate_design};
+use crate::design::{assess_design, check_finite};
 use crate::model::{LaserParams, PARAMETER_COUNT, Sample};
 use crate::plane_first::{Prep, candidate_normals, plane_first};
 use crate::precision::{ParameterStd, invert_normal, reported_covariance, std_from_reported};
@@ -167,12 +167,18 @@ pub struct LaserCalibration {
     pub iterations: usize,
     /// Whether the final fit met its convergence tolerance.
     pub converged: bool,
+    /// What was weak about the design (an orientation left out of the closed form and
+    /// kept in the refinement) and what to add; the result holds (its covariance says how
+    /// well).
+    pub warnings: Vec<String>,
 }
 
 /// Calibrate from samples grouped by orientation (Hu & Chang 2012, sec. 3; the CLI's
 /// `spotcal laser calibrate`).
 ///
-/// 1. Validate the design ([`validate_design`]).
+/// 1. Assess the design ([`crate::design::assess_design`]): the strong orientations
+///    start the calibration, a weak one (coplanar translations, too few samples) is left
+///    out of the starts with a warning and kept in the refinement.
 /// 2. Starting points: the paper's closed form ([`closed_form`]) and the plane-first
 ///    initialisation for candidate normals (the closed form's, the optical axis, then
 ///    rings of 8 at 15, 30, 45 and 60 degrees of tilt until a ring brings no
@@ -183,7 +189,7 @@ pub struct LaserCalibration {
 ///    compute the covariance `sigma^2 (J^T J)^-1`.
 ///
 /// # Errors
-/// The design errors of [`validate_design`]; [`LaserError::InvalidParameter`] for bad
+/// The design errors of [`crate::design::assess_design`]; [`LaserError::InvalidParameter`] for bad
 /// options; [`LaserError::Degenerate`] if no starting point is valid or the final fit does
 /// not determine all 13 parameters.
 ///
@@ -196,9 +202,11 @@ pub fn calibrate(
     config: &CalibrationConfig,
 ) -> Result<LaserCalibration> {
     config.validate(samples.len())?;
-    let design = validate_design(samples)?;
+    // The starts use the strong orientations; the refinement and its rank check all.
+    let assessed = assess_design(samples)?;
+    let design = &assessed.strong;
     let x = rays(camera, samples)?;
-    let cf = closed_form(camera, samples, &design);
+    let cf = closed_form(camera, samples, design);
     let mut starts: Vec<(f64, LaserParams, Start)> = Vec::new();
     let all: Vec<usize> = (0..samples.len()).collect();
     if let Ok(c) = &cf {
@@ -214,12 +222,12 @@ pub fn calibrate(
         .unwrap_or_default();
     // Candidate normals ring by ring (optical axis, then 15, 30, 45, 60 degrees of tilt);
     // stop once a ring improves on nothing, since the true normal is then inside.
-    let prep = Prep::new(samples, &design)?;
+    let prep = Prep::new(samples, design)?;
     let mut best_ring = f64::INFINITY;
     for ring in candidate_normals(&extra) {
         let mut ring_best = f64::INFINITY;
         for n in ring {
-            if let Ok(p) = plane_first(samples, &x, &design, &prep, &n) {
+            if let Ok(p) = plane_first(samples, &x, design, &prep, &n) {
                 let start = Start::PlaneFirst {
                     normal: [n.x, n.y, n.z],
                 };
@@ -278,7 +286,9 @@ pub fn calibrate(
         config.max_iterations,
         1,
     )?;
-    finish(camera, samples, params, start, cf, config)
+    let mut cal = finish(camera, samples, params, start, cf, config)?;
+    cal.warnings = assessed.warnings;
+    Ok(cal)
 }
 
 /// Refine a caller's starting point (no orientation grouping needed: any design whose
@@ -530,5 +540,6 @@ fn finish(
         outliers,
         iterations: refit.iterations,
         converged: refit.termination.converged(),
+        warnings: Vec::new(),
     })
 }

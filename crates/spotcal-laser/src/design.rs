@@ -148,6 +148,109 @@ pub fn validate_design(samples: &[Sample]) -> Result<Design> {
     Ok(Design { orientations })
 }
 
+/// What is weak about one orientation for the closed form, if anything: fewer than
+/// [`MIN_TRANSLATIONS`] samples, translations all equal or (nearly) coplanar, or a spot
+/// that does not move in two directions across the image.
+fn weakness(samples: &[Sample], m: usize, g: &Orientation) -> Option<String> {
+    if g.samples.len() < MIN_TRANSLATIONS {
+        return Some(format!(
+            "orientation {m}: {} samples, the closed form needs {MIN_TRANSLATIONS}; add translations at this orientation",
+            g.samples.len()
+        ));
+    }
+    let t: Vec<Vector3<f64>> = g
+        .samples
+        .iter()
+        .map(|&i| samples[i].base_from_ee.translation.vector)
+        .collect();
+    let ev = scatter_eigenvalues(&t);
+    if !(ev[0] > 0.0) {
+        return Some(format!(
+            "orientation {m}: all translations are equal; move the hand between samples"
+        ));
+    }
+    let ratio = (ev[2].max(0.0) / ev[0]).sqrt();
+    if ratio < COPLANARITY_RATIO {
+        return Some(format!(
+            "orientation {m}: the translations are (nearly) coplanar (out-of-plane spread {ratio:.3e} of the in-plane spread); add a translation out of their plane"
+        ));
+    }
+    let px: Vec<Vector3<f64>> = g
+        .samples
+        .iter()
+        .map(|&i| Vector3::new(samples[i].pixel.x, samples[i].pixel.y, 0.0))
+        .collect();
+    let minor = scatter_eigenvalues(&px)[1].max(0.0).sqrt();
+    if !(minor > 1e-3) {
+        return Some(format!(
+            "orientation {m}: the spot does not move in two directions across the image (minor spread {minor:.2e} px); translate the hand across the beam, not only along it"
+        ));
+    }
+    None
+}
+
+/// A design as [`crate::calibrate`] uses it: every orientation; the strong ones, which
+/// start the calibration (the closed form and the plane-first initialisation); and a
+/// warning per weak orientation (left out of the starts, kept in the refinement).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct Assessment {
+    /// Every orientation.
+    pub design: Design,
+    /// The orientations without a weakness.
+    pub strong: Design,
+    /// Per weak orientation, what is weak and what to add.
+    pub warnings: Vec<String>,
+}
+
+/// Group a design and sort its orientations into strong and weak. Unlike
+/// [`validate_design`], a weak orientation is no error: the whole design decides (the
+/// refinement's rank check). It is an error only when fewer than [`MIN_ORIENTATIONS`]
+/// orientations are strong: nothing can start the calibration.
+///
+/// # Errors
+/// [`LaserError::NonFinite`], [`LaserError::NotEnoughOrientations`], and
+/// [`LaserError::Degenerate`] naming the weak orientations and what to add.
+pub fn assess_design(samples: &[Sample]) -> Result<Assessment> {
+    check_finite(samples)?;
+    let orientations = group_orientations(samples);
+    if orientations.len() < MIN_ORIENTATIONS {
+        return Err(LaserError::NotEnoughOrientations {
+            needed: MIN_ORIENTATIONS,
+            got: orientations.len(),
+        });
+    }
+    let mut strong = Vec::with_capacity(orientations.len());
+    let mut warnings = Vec::new();
+    for (m, g) in orientations.iter().enumerate() {
+        match weakness(samples, m, g) {
+            None => strong.push(g.clone()),
+            Some(w) => warnings.push(w),
+        }
+    }
+    if strong.len() < MIN_ORIENTATIONS {
+        return Err(LaserError::Degenerate {
+            reason: format!(
+                "{} of {} orientations can start the calibration, {MIN_ORIENTATIONS} are needed: {}",
+                strong.len(),
+                orientations.len(),
+                warnings.join("; ")
+            ),
+        });
+    }
+    let warnings = warnings
+        .into_iter()
+        .map(|w| format!("{w} (left out of the closed form, kept in the refinement)"))
+        .collect();
+    Ok(Assessment {
+        design: Design { orientations },
+        strong: Design {
+            orientations: strong,
+        },
+        warnings,
+    })
+}
+
 /// Eigenvalues (descending) of the scatter matrix (mean square deviation) of vectors.
 pub(crate) fn scatter_eigenvalues(v: &[Vector3<f64>]) -> [f64; 3] {
     let n = v.len().max(1) as f64;

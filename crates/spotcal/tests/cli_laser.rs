@@ -92,6 +92,8 @@ fn recovers_the_truth_with_the_contract_fields() {
     assert!((v["plane"]["distance"].as_f64().unwrap() - truth.plane.distance).abs() < 1e-6);
     assert!(v["plane"]["normal_camera"][2].as_f64().unwrap() > 0.0);
     assert!(v["rms_px"].as_f64().unwrap() < 1e-6);
+    // A strong design: nothing to warn about (contract "Laser design warnings").
+    assert_eq!(v["warnings"], serde_json::json!([]));
     for key in [
         "base_from_camera_rotation_rad",
         "base_from_camera_translation",
@@ -146,4 +148,66 @@ fn bad_input_exits_2() {
         "/nonexistent.json",
     ]);
     assert_bad_input(&missing, "nonexistent");
+}
+
+/// Contract "Laser design warnings": one orientation whose translations are coplanar is
+/// left out of the closed form with a warning and the calibration exits 0 with the truth.
+#[test]
+fn a_weak_orientation_is_a_warning() {
+    let d = tmp("weak");
+    let truth = setup(&d, &[], 5);
+    // Put orientation 1's translations (samples 10-19) on one plane and rewrite the file.
+    let text = std::fs::read_to_string(d.join("samples.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let samples = v["samples"].as_array_mut().unwrap();
+    let t = |s: &serde_json::Value| -> Vector3<f64> {
+        let a = &s["base_from_ee"]["translation"];
+        Vector3::new(
+            a[0].as_f64().unwrap(),
+            a[1].as_f64().unwrap(),
+            a[2].as_f64().unwrap(),
+        )
+    };
+    let ts: Vec<Vector3<f64>> = samples[10..20].iter().map(t).collect();
+    let mean = ts.iter().fold(Vector3::zeros(), |a, b| a + b) / 10.0;
+    let mut scatter = spotcal::geometry::nalgebra::Matrix3::zeros();
+    for x in &ts {
+        scatter += (x - mean) * (x - mean).transpose();
+    }
+    let eig = scatter.symmetric_eigen();
+    let n = eig.eigenvectors.column(eig.eigenvalues.imin()).into_owned();
+    let cam = Camera::new(
+        Intrinsics::new(543.0, 543.0, 27.15, 320.0, 240.0).unwrap(),
+        Distortion::from_opencv(&[-0.1, 0.02, 0.0, 0.0]).unwrap(),
+    );
+    for s in &mut samples[10..20] {
+        let x = t(s);
+        let flat = x - n * (x - mean).dot(&n);
+        s["base_from_ee"]["translation"] = serde_json::json!([flat.x, flat.y, flat.z]);
+        let r = &s["base_from_ee"]["rotation"];
+        let m = spotcal::geometry::nalgebra::Matrix3::from_fn(|i, j| r[i][j].as_f64().unwrap());
+        let pose = Isometry3::from_parts(
+            Translation3::from(flat),
+            spotcal::geometry::nalgebra::UnitQuaternion::from_matrix(&m),
+        );
+        let p = truth.predict(&cam, &pose).unwrap();
+        s["pixel"] = serde_json::json!([p.x, p.y]);
+    }
+    std::fs::write(d.join("samples.json"), v.to_string()).unwrap();
+    let out = run(&d, &["--outliers", "none"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let w = r["warnings"].as_array().unwrap();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].as_str()
+            .unwrap()
+            .starts_with("orientation 1: the translations are (nearly) coplanar")
+    );
+    assert!(r["rms_px"].as_f64().unwrap() < 1e-6);
+    assert!((r["plane"]["distance"].as_f64().unwrap() - truth.plane.distance).abs() < 1e-6);
 }

@@ -149,6 +149,8 @@ struct CalibrationReport {
     residuals_px: Vec<Vec<f64>>,
     iterations: usize,
     converged: bool,
+    /// Contract "Laser design warnings": what was weak and what to add.
+    warnings: Vec<String>,
 }
 
 /// Standard deviations of the 13 parameters (see `spotcal_laser::ParameterStd`).
@@ -216,6 +218,7 @@ pub fn laser_calibration_json(c: &LaserCalibration) -> Value {
             .collect(),
         iterations: c.iterations,
         converged: c.converged,
+        warnings: c.warnings.clone(),
     })
 }
 
