@@ -162,6 +162,46 @@ fn visp_eye_in_hand_matches_the_published_emc() {
     assert_eq!(v["residuals"].as_array().unwrap().len(), 8);
 }
 
+/// Issue 16: the ViSP eye-in-hand set fed as ViSP gives it (`fMe_i`, `cMo_i`) with
+/// `--setup eye-in-hand` and default options: eMc within 1.5 mm and 0.3 degrees of the
+/// published value, the outputs named for the setup, each with its std.
+#[test]
+fn visp_eye_in_hand_as_given() {
+    let Some(set) = spotcal_testkit::visp::handeye_set() else {
+        return;
+    };
+    let poses: Vec<HandEyePose> = set
+        .iter()
+        .map(|(fme, cmo)| HandEyePose::new(*fme, *cmo))
+        .collect();
+    let file = poses_file("visp-as-given.json", &poses);
+    let v = json(&spotcal(&[
+        "handeye",
+        "--setup",
+        "eye-in-hand",
+        "--poses",
+        file.to_str().unwrap(),
+    ]));
+    let (dt, dr) = diff(&rigid(&v["ee_from_camera"]), &published_emc());
+    println!(
+        "eye-in-hand as given: eMc {dt:.3} mm {:.4} deg from published; rms {:.3} mm",
+        dr.to_degrees(),
+        v["rms"]["translation"].as_f64().unwrap()
+    );
+    assert!(dt < 1.5 && dr.to_degrees() < 0.3, "eMc: {dt} mm, {dr} rad");
+    assert_eq!(v["setup"], json!("eye-in-hand"));
+    assert_eq!(v["converged"], json!(true));
+    assert!(v.get("camera_from_base").is_none());
+    for field in ["ee_from_camera", "base_from_target"] {
+        assert!(v[field]["rotation"].is_array(), "{field}");
+        for part in ["rotation_rad", "translation"] {
+            let s = vector(&v["std"][field][part]);
+            assert!(s.iter().all(|x| *x > 0.0), "std {field}.{part}");
+        }
+    }
+    assert_eq!(v["residuals"].as_array().unwrap().len(), 8);
+}
+
 // ---------------------------------------------------------------- bad input
 
 fn random_pose(rng: &mut ChaCha8Rng, reach: f64, min_deg: f64, max_deg: f64) -> Isometry3<f64> {

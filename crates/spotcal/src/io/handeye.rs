@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use spotcal_geometry::nalgebra::{Isometry3, Vector3};
 use spotcal_geometry::rotation::rotation_vector_from_rotation;
+use spotcal_handeye::axxb::EyeInHandCalibration;
 use spotcal_handeye::{
     HandEyeCalibration, HandEyePose, HandEyeTransforms, PoseResidual, TransformStd,
 };
@@ -172,6 +173,58 @@ pub fn handeye_json(c: &HandEyeCalibration) -> Value {
         std: StdEntry {
             camera_from_base: ErrorEntry::from_std(&c.std.camera_from_base),
             ee_from_target: ErrorEntry::from_std(&c.std.ee_from_target),
+        },
+        residuals: c.residuals.iter().map(ErrorEntry::from_residual).collect(),
+        rotation_weight: c.rotation_weight,
+        iterations: c.iterations,
+        converged: c.converged,
+    })
+}
+
+#[derive(Serialize)]
+struct EyeInHandTransformsEntry {
+    ee_from_camera: RigidWithVector,
+    base_from_target: RigidWithVector,
+}
+
+#[derive(Serialize)]
+struct EyeInHandStdEntry {
+    ee_from_camera: ErrorEntry,
+    base_from_target: ErrorEntry,
+}
+
+/// The eye-in-hand report.
+#[derive(Serialize)]
+struct EyeInHandReport {
+    ee_from_camera: RigidWithVector,
+    base_from_target: RigidWithVector,
+    rms: RmsEntry,
+    closed_form: EyeInHandTransformsEntry,
+    std: EyeInHandStdEntry,
+    residuals: Vec<ErrorEntry>,
+    rotation_weight: f64,
+    iterations: usize,
+    converged: bool,
+}
+
+/// The `spotcal handeye --setup eye-in-hand` output (contract: at least `ee_from_camera`,
+/// `base_from_target`, `rms`; each transform's standard deviations in `std`), with the
+/// same extra fields as [`handeye_json`]; `closed_form` is Park and Martin's.
+pub fn eye_in_hand_json(c: &EyeInHandCalibration) -> Value {
+    to_value(&EyeInHandReport {
+        ee_from_camera: RigidWithVector::new(&c.ee_from_camera),
+        base_from_target: RigidWithVector::new(&c.base_from_target),
+        rms: RmsEntry {
+            rotation_rad: c.rms.rotation_rad,
+            translation: c.rms.translation,
+        },
+        closed_form: EyeInHandTransformsEntry {
+            ee_from_camera: RigidWithVector::new(&c.closed_form.ee_from_camera),
+            base_from_target: RigidWithVector::new(&c.closed_form.base_from_target),
+        },
+        std: EyeInHandStdEntry {
+            ee_from_camera: ErrorEntry::from_std(&c.std.ee_from_camera),
+            base_from_target: ErrorEntry::from_std(&c.std.base_from_target),
         },
         residuals: c.residuals.iter().map(ErrorEntry::from_residual).collect(),
         rotation_weight: c.rotation_weight,

@@ -55,7 +55,7 @@ pub use calibration_images::{
 };
 pub use camera::{camera_calibration_json, opencv_yaml, read_target, ros_yaml};
 pub use camera_plot::camera_calibration_svg;
-pub use handeye::{handeye_json, handeye_poses_json, read_handeye_poses};
+pub use handeye::{eye_in_hand_json, handeye_json, handeye_poses_json, read_handeye_poses};
 pub use homography::homography_json;
 pub use image::read_frame;
 pub use intrinsics::{intrinsics_json, read_intrinsics};

@@ -16,6 +16,17 @@ pub(crate) enum Method {
     Dornaika,
 }
 
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum SetupArg {
+    /// Camera fixed, target on the hand: `camera_from_target_i = camera_from_base *
+    /// base_from_ee_i * ee_from_target` (AX = YB, Dornaika & Horaud).
+    EyeToHand,
+    /// Camera on the hand, target fixed: `base_from_target = base_from_ee_i *
+    /// ee_from_camera * camera_from_target_i` (AX = XB: Park & Martin, then the same
+    /// refinement on the poses as measured).
+    EyeInHand,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 pub(crate) enum FrameArg {
     /// `measured^-1 * predicted`: the error of the target origin. Right when
@@ -37,10 +48,15 @@ pub(crate) struct Args {
     /// {rotation, translation}}, ...]}` (mm), at least 3 poses rotating about two axes.
     #[arg(long, value_name = "FILE")]
     poses: PathBuf,
+    /// Where the camera is. The input is the same in both: `camera_from_target` as the
+    /// camera measures it (OpenCV's rvec/tvec, ViSP's cMo), never inverted.
+    #[arg(long, value_enum, default_value = "eye-to-hand")]
+    setup: SetupArg,
     /// Solver.
     #[arg(long, value_enum, default_value = "dornaika")]
     method: Method,
-    /// Frame of the pose residuals (`camera` for eye-in-hand data fed inverted).
+    /// Frame of the pose residuals (default `target`: the measured `camera_from_target`'s
+    /// own; `camera` for eye-to-hand data fed inverted).
     #[arg(long, value_enum, default_value = "target")]
     residual_frame: FrameArg,
     /// Fixed weight of the rotation residuals, mm/rad (default: estimated from the data
@@ -63,10 +79,7 @@ pub(crate) fn run(a: &Args) -> Result<(), Failure> {
         cfg = cfg.rotation_weight(w);
     }
     let context = a.poses.display().to_string();
-    let cal = match a.method {
-        Method::Dornaika => calibrate(&poses, &cfg),
-    }
-    .map_err(|e| match e {
+    let failure = |e: HandEyeError| match e {
         HandEyeError::Geometry(spotcal::geometry::GeometryError::DidNotConverge { .. }) => {
             Failure::Compute(format!("{context}: {e}"))
         }
@@ -75,15 +88,33 @@ pub(crate) fn run(a: &Args) -> Result<(), Failure> {
         )),
         // Degenerate rotations, singular systems, invalid options: the data or options.
         e => Failure::Input(format!("{context}: {e}")),
-    })?;
-    if !cal.converged {
-        return Err(Failure::Compute(format!(
-            "{context}: refinement did not converge in {} iterations",
-            cal.iterations
-        )));
-    }
-    let mut out = io::handeye_json(&cal);
-    out["method"] = json!("dornaika");
+    };
+    let not_converged = |iterations: usize| {
+        Failure::Compute(format!(
+            "{context}: refinement did not converge in {iterations} iterations"
+        ))
+    };
+    let (mut out, method) = match (a.setup, a.method) {
+        (SetupArg::EyeToHand, Method::Dornaika) => {
+            let cal = calibrate(&poses, &cfg).map_err(failure)?;
+            if !cal.converged {
+                return Err(not_converged(cal.iterations));
+            }
+            (io::handeye_json(&cal), "dornaika")
+        }
+        (SetupArg::EyeInHand, Method::Dornaika) => {
+            let cal = spotcal::handeye::axxb::calibrate(&poses, &cfg).map_err(failure)?;
+            if !cal.converged {
+                return Err(not_converged(cal.iterations));
+            }
+            (io::eye_in_hand_json(&cal), "park-martin")
+        }
+    };
+    out["setup"] = json!(match a.setup {
+        SetupArg::EyeToHand => "eye-to-hand",
+        SetupArg::EyeInHand => "eye-in-hand",
+    });
+    out["method"] = json!(method);
     out["residual_frame"] = json!(frame_name);
     io::ensure_finite(&out, "output")?;
     io::write_json(&out, a.output.as_deref())?;
