@@ -173,8 +173,8 @@ fn rendered_views_calibrate_without_bias() {
 
 /// Issue 15's Monte Carlo on renders: `RENDER_TRIALS` (default 40) trials of 15 views, the
 /// z-scores of fx, fy, cx, cy, k1, k2, held to |mean z| <= 0.5 and RMS z 0.8-1.25 (the
-/// RMS of 40 unit normals lies in 0.78-1.21 with 95 %: 8 trials, the issue's minimum,
-/// give 0.52-1.40, too wide to tell). About 15 s per trial:
+/// RMS of 40 unit normals lies in 0.78-1.22 with 95 %: 8 trials, the issue's minimum,
+/// give 0.52-1.48, too wide to tell). About 15 s per trial:
 /// `cargo test --release -p spotcal-camera --test renders -- --ignored --nocapture`.
 #[test]
 #[ignore]

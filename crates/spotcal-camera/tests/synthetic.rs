@@ -217,7 +217,7 @@ fn reported_sigma_matches_the_spread_and_the_bias_is_modelled() {
             names[i]
         );
         // Issue 15: |mean z| <= 0.5 and RMS z 0.8-1.25 (40 trials: the mean of 40 unit
-        // normals lies within +-0.31 with 95 %, their RMS in 0.78-1.21).
+        // normals lies within +-0.31 with 95 %, their RMS in 0.78-1.22).
         assert!(m.abs() <= 0.5, "{}: mean z {m}", names[i]);
         assert!((0.75..=1.25).contains(&r), "{}: RMS z {r}", names[i]);
     }

@@ -95,3 +95,111 @@ pub(crate) fn check_rotation_spread<'a>(
     }
     Ok(())
 }
+
+/// Poses below which [`motion_warnings`] warns: the covariance then rests on few degrees
+/// of freedom (12 unknowns, 6 equations per pose).
+pub const FEW_POSES: usize = 6;
+
+/// RMS rotation about an axis of the robot's relative motions below which
+/// [`motion_warnings`] warns, rad (10 degrees): what is determined by rotations about it is
+/// then weak, though not refused (the refusal is at [`HandEyeConfig::min_rotation_spread`]).
+pub const WEAK_ROTATION_SPREAD: f64 = 0.1745;
+
+/// What is weak about the robot's motions, with what to add: few poses, little rotation,
+/// rotations (nearly) about one axis. Empty for a good design. The RMS rotation about
+/// each principal axis of the relative rotation vectors `w_j = log(R_ee0^T R_eej)`.
+pub(crate) fn motion_warnings(poses: &[HandEyePose]) -> Vec<String> {
+    let mut warnings = Vec::new();
+    if poses.len() < FEW_POSES {
+        warnings.push(format!(
+            "only {} poses: 8-15 poses rotating 15-60 deg about different axes make the \
+             result and its std reliable",
+            poses.len()
+        ));
+    }
+    let Some(first) = poses.first() else {
+        return warnings;
+    };
+    let mut scatter = Matrix3::zeros();
+    for p in &poses[1..] {
+        let rel =
+            (first.base_from_ee.rotation.inverse() * p.base_from_ee.rotation).to_rotation_matrix();
+        let w = rotation_vector_from_rotation(&rel);
+        scatter += w * w.transpose();
+    }
+    scatter /= (poses.len() - 1).max(1) as f64;
+    let Some(eig) = SymmetricEigen::try_new(scatter, 5.0 * f64::EPSILON, 1000) else {
+        return warnings;
+    };
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&i, &j| eig.eigenvalues[j].total_cmp(&eig.eigenvalues[i]));
+    let s = |k: usize| eig.eigenvalues[order[k]].max(0.0).sqrt();
+    if s(0) < WEAK_ROTATION_SPREAD {
+        warnings.push(format!(
+            "the hand rotates little between poses (RMS {:.1} deg): rotate it by 15-60 deg \
+             between poses",
+            s(0).to_degrees()
+        ));
+    } else if s(1) < WEAK_ROTATION_SPREAD {
+        let axis = eig.eigenvectors.column(order[0]);
+        warnings.push(format!(
+            "the rotations are nearly about one axis ({:.2}, {:.2}, {:.2} in the end-effector \
+             frame; RMS {:.1} deg about it, {:.1} deg about the next): the rotation and \
+             translation along it are weakly determined; add poses rotated about a second axis",
+            axis[0],
+            axis[1],
+            axis[2],
+            s(0).to_degrees(),
+            s(1).to_degrees()
+        ));
+    }
+    warnings
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Isometry3, Vector3};
+
+    use super::*;
+
+    fn poses(rotations: &[Vector3<f64>]) -> Vec<HandEyePose> {
+        rotations
+            .iter()
+            .map(|w| HandEyePose::new(Isometry3::new(Vector3::zeros(), *w), Isometry3::identity()))
+            .collect()
+    }
+
+    #[test]
+    fn weak_motions_are_named() {
+        let d = |deg: f64| deg.to_radians();
+        // Eight poses turning 30-40 deg about x and y: nothing to say.
+        let good: Vec<Vector3<f64>> = (0..8)
+            .map(|k| {
+                let k = f64::from(k);
+                Vector3::new(d(30.0) * (k * 0.9).cos(), d(40.0) * (k * 0.9).sin(), 0.1)
+            })
+            .collect();
+        assert!(motion_warnings(&poses(&good)).is_empty());
+        // Nearly about one axis (3 deg about the other): a warning naming it.
+        let flat: Vec<Vector3<f64>> = (0..8)
+            .map(|k| {
+                let k = f64::from(k);
+                Vector3::new(d(40.0) * (k * 0.9).cos(), d(3.0) * (k * 1.3).sin(), 0.0)
+            })
+            .collect();
+        let w = motion_warnings(&poses(&flat));
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].starts_with("the rotations are nearly about one axis ("),
+            "{w:?}"
+        );
+        // Few poses, hardly rotating: two warnings.
+        let small: Vec<Vector3<f64>> = (0..4)
+            .map(|k| Vector3::new(d(2.0) * f64::from(k), d(3.0), 0.0))
+            .collect();
+        let w = motion_warnings(&poses(&small));
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(w[0].starts_with("only 4 poses"));
+        assert!(w[1].starts_with("the hand rotates little"));
+    }
+}

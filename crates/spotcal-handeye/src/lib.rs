@@ -19,6 +19,8 @@
 //! - **Residuals** are measured minus predicted, in the frame named by [`ResidualFrame`].
 
 mod checks;
+
+pub use checks::{FEW_POSES, WEAK_ROTATION_SPREAD};
 mod error;
 #[cfg(test)]
 mod test_support;

@@ -189,6 +189,9 @@ fn visp_eye_in_hand_as_given() {
         v["rms"]["translation"].as_f64().unwrap()
     );
     assert!(dt < 1.5 && dr.to_degrees() < 0.3, "eMc: {dt} mm, {dr} rad");
+    println!("warnings: {}", v["warnings"]);
+    // Eight poses rotating tens of degrees about several axes: nothing weak.
+    assert_eq!(v["warnings"], json!([]));
     assert_eq!(v["setup"], json!("eye-in-hand"));
     assert_eq!(v["converged"], json!(true));
     assert!(v.get("camera_from_base").is_none());

@@ -112,6 +112,9 @@ pub struct EyeInHandCalibration {
     pub iterations: usize,
     /// Whether a convergence test was met (in the last refinement).
     pub converged: bool,
+    /// What is weak about the robot's motions and what to add (few poses, rotations
+    /// nearly about one axis); the result holds, its std says how well.
+    pub warnings: Vec<String>,
 }
 
 impl EyeInHandCalibration {
@@ -195,6 +198,7 @@ pub fn calibrate(
         rotation_weight: r.rotation_weight,
         iterations: r.iterations,
         converged: r.converged,
+        warnings: crate::checks::motion_warnings(poses),
     })
 }
 

@@ -261,6 +261,9 @@ pub struct HandEyeCalibration {
     pub iterations: usize,
     /// Whether a convergence test was met (in the last refinement).
     pub converged: bool,
+    /// What is weak about the robot's motions and what to add (few poses, rotations
+    /// nearly about one axis); the result holds, its std says how well.
+    pub warnings: Vec<String>,
 }
 
 impl HandEyeCalibration {
@@ -387,6 +390,7 @@ pub(crate) fn refine_checked(
         rotation_weight: weight,
         iterations,
         converged: refined.converged,
+        warnings: crate::checks::motion_warnings(poses),
     })
 }
 

@@ -155,6 +155,7 @@ struct HandEyeReport {
     rotation_weight: f64,
     iterations: usize,
     converged: bool,
+    warnings: Vec<String>,
 }
 
 /// The `spotcal handeye` output: the contract's `camera_from_base`, `ee_from_target` and
@@ -178,6 +179,7 @@ pub fn handeye_json(c: &HandEyeCalibration) -> Value {
         rotation_weight: c.rotation_weight,
         iterations: c.iterations,
         converged: c.converged,
+        warnings: c.warnings.clone(),
     })
 }
 
@@ -205,6 +207,7 @@ struct EyeInHandReport {
     rotation_weight: f64,
     iterations: usize,
     converged: bool,
+    warnings: Vec<String>,
 }
 
 /// The `spotcal handeye --setup eye-in-hand` output (contract: at least `ee_from_camera`,
@@ -230,6 +233,7 @@ pub fn eye_in_hand_json(c: &EyeInHandCalibration) -> Value {
         rotation_weight: c.rotation_weight,
         iterations: c.iterations,
         converged: c.converged,
+        warnings: c.warnings.clone(),
     })
 }
 
