@@ -96,13 +96,13 @@ pub(crate) fn check_rotation_spread<'a>(
     Ok(())
 }
 
-/// Poses below which [`motion_warnings`] warns: the covariance then rests on few degrees
-/// of freedom (12 unknowns, 6 equations per pose).
+/// Poses below which a calibration warns (its `warnings`): the covariance then rests on
+/// few degrees of freedom (12 unknowns, 6 equations per pose).
 pub const FEW_POSES: usize = 6;
 
-/// RMS rotation about an axis of the robot's relative motions below which
-/// [`motion_warnings`] warns, rad (10 degrees): what is determined by rotations about it is
-/// then weak, though not refused (the refusal is at [`HandEyeConfig::min_rotation_spread`]).
+/// RMS rotation about an axis of the robot's relative motions below which a calibration
+/// warns (its `warnings`), rad (10 degrees): what rotations about it determine is then
+/// weak, though not refused (the refusal is at [`HandEyeConfig::min_rotation_spread`]).
 pub const WEAK_ROTATION_SPREAD: f64 = 0.1745;
 
 /// What is weak about the robot's motions, with what to add: few poses, little rotation,
