@@ -98,65 +98,25 @@ pub fn validate_design(samples: &[Sample]) -> Result<Design> {
         });
     }
     for (m, g) in orientations.iter().enumerate() {
-        if g.samples.len() < MIN_TRANSLATIONS {
-            return Err(LaserError::NotEnoughTranslations {
-                orientation: m,
-                needed: MIN_TRANSLATIONS,
-                got: g.samples.len(),
-            });
-        }
-        let t: Vec<Vector3<f64>> = g
-            .samples
-            .iter()
-            .map(|&i| samples[i].base_from_ee.translation.vector)
-            .collect();
-        let ev = scatter_eigenvalues(&t);
-        if !(ev[0] > 0.0) {
-            return Err(LaserError::Degenerate {
-                reason: format!(
-                    "orientation {m}: all translations are equal; move the hand between samples"
-                ),
-            });
-        }
-        let ratio = (ev[2].max(0.0) / ev[0]).sqrt();
-        if ratio < COPLANARITY_RATIO {
-            return Err(LaserError::Degenerate {
-                reason: format!(
-                    "orientation {m}: the translations are (nearly) coplanar (out-of-plane \
-                     spread {:.3e} of the in-plane spread); add a translation out of their plane",
-                    ratio
-                ),
-            });
-        }
-        let px: Vec<Vector3<f64>> = g
-            .samples
-            .iter()
-            .map(|&i| Vector3::new(samples[i].pixel.x, samples[i].pixel.y, 0.0))
-            .collect();
-        let pe = scatter_eigenvalues(&px);
-        // Spread in pixels (RMS about the mean) along the spot's second direction.
-        let minor = pe[1].max(0.0).sqrt();
-        if !(minor > 1e-3) {
-            return Err(LaserError::Degenerate {
-                reason: format!(
-                    "orientation {m}: the spot does not move in two directions across the image \
-                     (minor spread {minor:.2e} px); translate the hand across the beam, not only along it"
-                ),
-            });
+        if let Some(e) = weakness(samples, m, g) {
+            return Err(e);
         }
     }
     Ok(Design { orientations })
 }
 
-/// What is weak about one orientation for the closed form, if anything: fewer than
-/// [`MIN_TRANSLATIONS`] samples, translations all equal or (nearly) coplanar, or a spot
-/// that does not move in two directions across the image.
-fn weakness(samples: &[Sample], m: usize, g: &Orientation) -> Option<String> {
+/// What is weak about one orientation for the closed form, if anything, as the error
+/// [`validate_design`] refuses it with: fewer than [`MIN_TRANSLATIONS`] samples,
+/// translations all equal or (nearly) coplanar, or a spot that does not move in two
+/// directions across the image.
+fn weakness(samples: &[Sample], m: usize, g: &Orientation) -> Option<LaserError> {
+    let degenerate = |reason: String| Some(LaserError::Degenerate { reason });
     if g.samples.len() < MIN_TRANSLATIONS {
-        return Some(format!(
-            "orientation {m}: {} samples, the closed form needs {MIN_TRANSLATIONS}; add translations at this orientation",
-            g.samples.len()
-        ));
+        return Some(LaserError::NotEnoughTranslations {
+            orientation: m,
+            needed: MIN_TRANSLATIONS,
+            got: g.samples.len(),
+        });
     }
     let t: Vec<Vector3<f64>> = g
         .samples
@@ -165,14 +125,15 @@ fn weakness(samples: &[Sample], m: usize, g: &Orientation) -> Option<String> {
         .collect();
     let ev = scatter_eigenvalues(&t);
     if !(ev[0] > 0.0) {
-        return Some(format!(
+        return degenerate(format!(
             "orientation {m}: all translations are equal; move the hand between samples"
         ));
     }
     let ratio = (ev[2].max(0.0) / ev[0]).sqrt();
     if ratio < COPLANARITY_RATIO {
-        return Some(format!(
-            "orientation {m}: the translations are (nearly) coplanar (out-of-plane spread {ratio:.3e} of the in-plane spread); add a translation out of their plane"
+        return degenerate(format!(
+            "orientation {m}: the translations are (nearly) coplanar (out-of-plane spread \
+             {ratio:.3e} of the in-plane spread); add a translation out of their plane"
         ));
     }
     let px: Vec<Vector3<f64>> = g
@@ -180,10 +141,12 @@ fn weakness(samples: &[Sample], m: usize, g: &Orientation) -> Option<String> {
         .iter()
         .map(|&i| Vector3::new(samples[i].pixel.x, samples[i].pixel.y, 0.0))
         .collect();
+    // Spread in pixels (RMS about the mean) along the spot's second direction.
     let minor = scatter_eigenvalues(&px)[1].max(0.0).sqrt();
     if !(minor > 1e-3) {
-        return Some(format!(
-            "orientation {m}: the spot does not move in two directions across the image (minor spread {minor:.2e} px); translate the hand across the beam, not only along it"
+        return degenerate(format!(
+            "orientation {m}: the spot does not move in two directions across the image \
+             (minor spread {minor:.2e} px); translate the hand across the beam, not only along it"
         ));
     }
     None
@@ -225,7 +188,9 @@ pub fn assess_design(samples: &[Sample]) -> Result<Assessment> {
     for (m, g) in orientations.iter().enumerate() {
         match weakness(samples, m, g) {
             None => strong.push(g.clone()),
-            Some(w) => warnings.push(w),
+            // The reason alone: a warning, not a refusal.
+            Some(LaserError::Degenerate { reason }) => warnings.push(reason),
+            Some(e) => warnings.push(e.to_string()),
         }
     }
     if strong.len() < MIN_ORIENTATIONS {
