@@ -101,10 +101,7 @@ impl<'a> Bundle<'a> {
 
     pub(crate) fn pose(&self, x: &DVector<f64>, view: usize) -> Isometry3<f64> {
         let o = self.pose_offset(view);
-        Isometry3::from_parts(
-            Translation3::new(x[o + 3], x[o + 4], x[o + 5]),
-            UnitQuaternion::from_scaled_axis(Vector3::new(x[o], x[o + 1], x[o + 2])),
-        )
+        pose_from_local(&x.as_slice()[o..o + 6])
     }
 
     /// The images (normalised, ideal) of view `view`'s circles at pose `pose`.
@@ -121,6 +118,30 @@ impl<'a> Bundle<'a> {
             })
             .collect()
     }
+}
+
+/// A pose from its six parameters: the rotation vector (rad), then the translation (mm).
+pub(crate) fn pose_from_local(v: &[f64]) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(v[3], v[4], v[5]),
+        UnitQuaternion::from_scaled_axis(Vector3::new(v[0], v[1], v[2])),
+    )
+}
+
+/// `x` without the pose blocks of the views where `drop` holds (`ni` intrinsics first):
+/// the start of a fit to the other views.
+pub(crate) fn without_poses(
+    x: &DVector<f64>,
+    ni: usize,
+    drop: impl Fn(usize) -> bool,
+) -> DVector<f64> {
+    DVector::from_vec(
+        x.iter()
+            .enumerate()
+            .filter(|(i, _)| *i < ni || !drop((*i - ni) / 6))
+            .map(|(_, v)| *v)
+            .collect(),
+    )
 }
 
 /// The most intrinsic parameters: fx, fy, cx, cy, five coefficients and the skew.
@@ -197,20 +218,21 @@ impl Bundle<'_> {
             let centres = self.centres(v, &pose)?;
             // The conic's derivatives by the pose: each of the six moved both ways.
             let po = self.pose_offset(v);
+            let local: [f64; 6] = std::array::from_fn(|p| x[po + p]);
             let mut moved: Vec<(f64, Vec<CircleImage>, Vec<CircleImage>)> = Vec::with_capacity(6);
             for p in 0..6 {
                 let step = if p < 3 {
                     1e-7
                 } else {
-                    1e-7 * x[po + 5].abs().max(1.0)
+                    1e-7 * local[5].abs().max(1.0)
                 };
-                let (mut xp, mut xm) = (x.clone(), x.clone());
-                xp[po + p] += step;
-                xm[po + p] -= step;
+                let (mut plus, mut minus) = (local, local);
+                plus[p] += step;
+                minus[p] -= step;
                 moved.push((
                     step,
-                    self.centres(v, &self.pose(&xp, v))?,
-                    self.centres(v, &self.pose(&xm, v))?,
+                    self.centres(v, &pose_from_local(&plus))?,
+                    self.centres(v, &pose_from_local(&minus))?,
                 ));
             }
             for (k, c) in centres.iter().enumerate() {

@@ -8,7 +8,7 @@ use spotcal_geometry::lsq::Loss;
 use spotcal_planar::identify::{self, IdentifyConfig, Observation};
 use spotcal_spots::Spot;
 
-use crate::bundle::{Bundle, ViewData};
+use crate::bundle::{Bundle, ViewData, without_poses};
 use crate::model::{DistortionModel, Fitted, INTRINSIC_BASE, camera_of};
 use crate::target::Target;
 use crate::{CameraError, Result, solver, zhang};
@@ -366,23 +366,12 @@ fn cross_validate(
             .filter(|(i, _)| *i != k)
             .map(|(_, d)| d.clone())
             .collect();
-        let start: Vec<f64> = full
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| *i < ni || (*i - ni) / 6 != k)
-            .map(|(_, v)| *v)
-            .collect();
+        let start = without_poses(full, ni, |v| v == k);
         // To 1 % of the fold's sigmas: the held-out error and the jackknife's spread (of
         // the order of a sigma) change by far less than that.
         let mut options = solver::Options::new(Loss::Squared);
         options.tolerance = 1e-2;
-        let f = refit_to(
-            &rest,
-            target,
-            model,
-            &nalgebra::DVector::from_vec(start),
-            &options,
-        )?;
+        let f = refit_to(&rest, target, model, &start, &options)?;
         estimates.push(f.x.as_slice()[..ni].to_vec());
         let camera = camera_of(f.x.as_slice(), model)?;
         let (vss, vn) = crate::pose_only::held_out(&camera, &data[k], target)?;
@@ -579,19 +568,8 @@ fn reject_outliers(
             removed.remove(k);
         }
         let ni = INTRINSIC_BASE + model.coefficients().len();
-        let start: Vec<f64> =
-            f.x.iter()
-                .enumerate()
-                .filter(|(i, _)| *i < ni || !off.contains(&((*i - ni) / 6)))
-                .map(|(_, v)| *v)
-                .collect();
-        f = refit(
-            &clean,
-            target,
-            model,
-            Loss::Squared,
-            &nalgebra::DVector::from_vec(start),
-        )?;
+        let start = without_poses(&f.x, ni, |v| off.contains(&v));
+        f = refit(&clean, target, model, Loss::Squared, &start)?;
     }
     dropped.sort_by_key(|(v, _)| *v);
     Ok(Rejection {

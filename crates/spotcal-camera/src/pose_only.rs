@@ -1,11 +1,11 @@
 //! A held-out view's pose with the camera fixed: its residuals are the held-out error.
 
-use nalgebra::{DMatrix, DVector, Isometry3, Point2, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{DMatrix, DVector, Isometry3, Point2};
 use spotcal_geometry::camera::Camera;
 use spotcal_geometry::homography::harker;
 use spotcal_geometry::lsq::{LevenbergMarquardt, Problem};
 
-use crate::bundle::ViewData;
+use crate::bundle::{ViewData, pose_from_local};
 use crate::model::{PlaneMap, distorted_centre};
 use crate::target::Target;
 use crate::{CameraError, Result, zhang};
@@ -17,31 +17,37 @@ struct PoseOnly<'a> {
 }
 
 impl PoseOnly<'_> {
-    fn pose(x: &DVector<f64>) -> Isometry3<f64> {
-        Isometry3::from_parts(
-            Translation3::new(x[3], x[4], x[5]),
-            UnitQuaternion::from_scaled_axis(Vector3::new(x[0], x[1], x[2])),
+    fn predicted(&self, x: &DVector<f64>) -> Result<Vec<Point2<f64>>> {
+        predicted(
+            self.camera,
+            &pose_from_local(x.as_slice()),
+            self.view,
+            self.target,
         )
     }
+}
 
-    fn predicted(&self, x: &DVector<f64>) -> Result<Vec<Point2<f64>>> {
-        let map = PlaneMap::new(&Self::pose(x));
-        self.view
-            .indices
-            .iter()
-            .map(|&i| {
-                let c = map
-                    .circle(&self.target.points[i], self.target.radius)
-                    .ok_or_else(|| CameraError::Degenerate {
-                        reason: "a held-out circle is behind the camera".into(),
-                    })?;
-                Ok(self
-                    .camera
-                    .intrinsics
-                    .pixel_from_normalized(&distorted_centre(&self.camera.distortion, &c)))
-            })
-            .collect()
-    }
+/// The centres `camera` predicts for `view`'s circles at `pose`, px.
+fn predicted(
+    camera: &Camera,
+    pose: &Isometry3<f64>,
+    view: &ViewData,
+    target: &Target,
+) -> Result<Vec<Point2<f64>>> {
+    let map = PlaneMap::new(pose);
+    view.indices
+        .iter()
+        .map(|&i| {
+            let c = map
+                .circle(&target.points[i], target.radius)
+                .ok_or_else(|| CameraError::Degenerate {
+                    reason: "a circle is behind the camera".into(),
+                })?;
+            Ok(camera
+                .intrinsics
+                .pixel_from_normalized(&distorted_centre(&camera.distortion, &c)))
+        })
+        .collect()
 }
 
 impl Problem for PoseOnly<'_> {
@@ -115,19 +121,9 @@ pub(crate) fn residuals(
     view: &ViewData,
     target: &Target,
 ) -> Result<Vec<nalgebra::Vector2<f64>>> {
-    let map = PlaneMap::new(pose);
-    view.indices
+    Ok(predicted(camera, pose, view, target)?
         .iter()
         .zip(&view.pixels)
-        .map(|(&i, p)| {
-            let c = map
-                .circle(&target.points[i], target.radius)
-                .ok_or_else(|| CameraError::Degenerate {
-                    reason: "a circle is behind the camera".into(),
-                })?;
-            Ok(p - camera
-                .intrinsics
-                .pixel_from_normalized(&distorted_centre(&camera.distortion, &c)))
-        })
-        .collect()
+        .map(|(q, p)| p - q)
+        .collect())
 }
