@@ -47,13 +47,7 @@ fn calibrates_the_visp_photos_in_every_format() {
     };
     let t = target();
     let out = dir().join("camera.json");
-    let mut args: Vec<String> = ["camera", "calibrate", "--model", "k1", "--target"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    args.push(t.display().to_string());
-    args.extend(photos.iter().cloned());
-    args.extend(["-o".into(), out.display().to_string()]);
+    let args = calibrate_args(&t, &photos, &["-o".into(), out.display().to_string()]);
     let argv: Vec<&str> = args.iter().map(String::as_str).collect();
     let v = json(&spotcal(&argv));
     for field in [
@@ -451,13 +445,8 @@ fn skew_is_fitted_on_request() {
     };
     let t = target();
     let run = |extra: &[&str]| {
-        let mut args: Vec<String> = ["camera", "calibrate", "--model", "k1", "--target"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect();
-        args.push(t.display().to_string());
-        args.extend(photos.iter().cloned());
-        args.extend(extra.iter().map(|s| s.to_string()));
+        let extra: Vec<String> = extra.iter().map(|s| s.to_string()).collect();
+        let args = calibrate_args(&t, &photos, &extra);
         let argv: Vec<&str> = args.iter().map(String::as_str).collect();
         json(&spotcal(&argv))
     };
