@@ -468,16 +468,7 @@ fn plot(trials: &[Trial], rows: &[Row], svg: &Path) -> Result<(), String> {
                 .filter(|r| r.method == method && value(r, i).is_finite())
                 .map(|r| (x(r), value(r, i)))
                 .collect();
-            chart
-                .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
-                .map_err(|e| e.to_string())?
-                .label(label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2))
-                });
-            chart
-                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))
-                .map_err(|e| e.to_string())?;
+            crate::plot::draw_marked_line(&mut chart, &pts, label, colour)?;
         }
         chart
             .configure_series_labels()

@@ -328,16 +328,7 @@ pub fn write(rows: &[Row], sweep: Sweep, dir: &Path, name: &str) -> Result<(), S
                     )
                 })
                 .collect();
-            chart
-                .draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
-                .map_err(|e| e.to_string())?
-                .label(label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2))
-                });
-            chart
-                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))
-                .map_err(|e| e.to_string())?;
+            crate::plot::draw_marked_line(&mut chart, &pts, label, colour)?;
         }
         crate::plot::draw_legend(&mut chart)?;
     }

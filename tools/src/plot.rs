@@ -49,3 +49,29 @@ pub fn index_log_chart<'a, DB: DrawingBackend + 'a>(
         .map_err(|e| e.to_string())?;
     Ok(chart)
 }
+
+/// A labelled series: a line of width 2 through `points` with a filled dot of radius 3 at
+/// each, and its legend entry (a short line in its colour).
+///
+/// # Errors
+/// The backend's drawing error, as text.
+pub fn draw_marked_line<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    points: &[(f64, f64)],
+    label: &str,
+    colour: RGBColor,
+) -> Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate<From = (f64, f64)>,
+{
+    chart
+        .draw_series(LineSeries::new(points.to_vec(), colour.stroke_width(2)))
+        .map_err(|e| e.to_string())?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], colour.stroke_width(2)));
+    chart
+        .draw_series(points.iter().map(|&p| Circle::new(p, 3, colour.filled())))
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}
