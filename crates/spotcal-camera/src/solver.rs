@@ -308,20 +308,11 @@ pub(crate) fn solve(bundle: &Bundle, x0: DVector<f64>, options: &Options) -> Res
     })
 }
 
-/// The inverse of a symmetric positive definite matrix, or [`CameraError::Degenerate`]
-/// when some combination of its parameters is not determined (relative eigenvalue below
-/// 1e-14).
+/// [`spotcal_geometry::lsq::inverse_spd`], its refusal saying which block (`what`).
 fn inverse_spd(m: &DMatrix<f64>, what: &str) -> Result<DMatrix<f64>> {
-    let eig = m.clone().symmetric_eigen();
-    let max = eig.eigenvalues.amax();
-    let min = eig.eigenvalues.min();
-    if !(min > 1e-14 * max) {
-        return Err(CameraError::Degenerate {
-            reason: format!("{what} not determined: eigenvalue {min:e} against {max:e}"),
-        });
-    }
-    let inv = eig.eigenvalues.map(|v| 1.0 / v);
-    Ok(&eig.eigenvectors * DMatrix::from_diagonal(&inv) * eig.eigenvectors.transpose())
+    spotcal_geometry::lsq::inverse_spd(m).map_err(|e| CameraError::Degenerate {
+        reason: format!("{what}: {e}"),
+    })
 }
 
 /// The covariance at the solution, `s^2 H^-1`, by blocks.

@@ -197,8 +197,10 @@ impl Report {
     }
 }
 
-/// Inverse of a symmetric positive (semi)definite matrix with a rank check.
-pub(crate) fn inverse_spd(m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+/// Inverse of a symmetric positive (semi)definite matrix with a rank check: a normal
+/// matrix's inverse (the covariance), or [`GeometryError::Degenerate`] when some parameter
+/// combination is not identifiable (relative eigenvalue below 1e-14).
+pub fn inverse_spd(m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     let eig = m.clone().symmetric_eigen();
     let max = eig.eigenvalues.amax();
     let min = eig.eigenvalues.min();
