@@ -5,7 +5,7 @@ use nalgebra::{DMatrix, Isometry3, Point2, Vector2};
 use spotcal_geometry::camera::Camera;
 use spotcal_geometry::homography::harker;
 use spotcal_geometry::lsq::Loss;
-use spotcal_planar::identify::{self, IdentifyConfig, Observation};
+use spotcal_planar::identify::IdentifyConfig;
 use spotcal_spots::Spot;
 
 use crate::bundle::{Bundle, ViewData, without_poses};
@@ -198,30 +198,18 @@ pub fn calibrate(
     image_size: [u32; 2],
     config: &CalibrationConfig,
 ) -> Result<CameraCalibration> {
-    let layout = target.layout()?;
+    // A bad target is the caller's error, not each view's.
+    target.layout()?;
     let mut views = Vec::with_capacity(images.len());
     let mut ambiguous = vec![false; images.len()];
     for (v, spots) in images.iter().enumerate() {
-        let obs: Vec<Observation> = spots
-            .iter()
-            .map(|s| Observation::from_spot(s, s.centre, config.fallback_sigma_px))
-            .collect();
         views.push(
-            identify::in_image(&obs, &layout, &config.identify)
+            crate::identify_view(spots, target, config)
                 .inspect(|id| ambiguous[v] = id.ambiguous)
                 .map(|id| ViewData {
-                    indices: id.matches.iter().map(|m| m.led).collect(),
-                    pixels: id.matches.iter().map(|m| spots[m.spot].centre).collect(),
-                    sigmas: id
-                        .matches
-                        .iter()
-                        .map(|m| {
-                            spots[m.spot]
-                                .centre_std
-                                .map_or(config.fallback_sigma_px, |s| 0.5 * (s[0] + s[1]))
-                                .max(1e-4)
-                        })
-                        .collect(),
+                    indices: id.indices,
+                    pixels: id.centres,
+                    sigmas: id.sigmas,
                 })
                 .map_err(|e| e.to_string()),
         );

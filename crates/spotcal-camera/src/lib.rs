@@ -17,6 +17,7 @@ mod model;
 mod pose_only;
 mod solver;
 mod target;
+mod target_pose;
 mod zhang;
 
 pub use calibrate::{
@@ -26,3 +27,4 @@ pub use calibrate::{
 pub use error::{CameraError, Result};
 pub use model::DistortionModel;
 pub use target::{MAX_TARGET_POINTS, Target};
+pub use target_pose::{TargetPose, TargetView, fit_pose, identify_view};

@@ -31,8 +31,8 @@ pub mod axyb;
 pub use axyb::{
     DEFAULT_ROTATION_WEIGHT, HandEyeCalibration, HandEyeConfig, HandEyePose, HandEyeStd,
     HandEyeTransforms, PoseResidual, ReprojectionCalibration, ReprojectionConfig, ReprojectionView,
-    ResidualFrame, ResidualRms, TransformStd, calibrate, closed_form, pose_residuals,
-    refine_reprojection, rms,
+    ResidualFrame, ResidualRms, TransformStd, calibrate, calibrate_weighted, closed_form,
+    pose_residuals, refine_reprojection, rms,
 };
 pub use error::{HandEyeError, Result};
 

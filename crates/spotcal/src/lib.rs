@@ -4,7 +4,9 @@
 //!
 //! [`geometry`], [`spots`], [`render`], [`planar`], [`laser`], [`handeye`] and
 //! [`kinematics`] are the domain crates; [`prelude`] names what most programs need.
-//! [`overlay`] draws results on images for a person to check.
+//! [`overlay`] draws results on images for a person to check. [`handeye_images`] is the
+//! pipeline from images of a target to hand-eye calibration (it joins the camera and
+//! hand-eye crates).
 //! [`io`] holds the file formats of the command-line contract (`cli-contract.md`); the
 //! domain crates never see paths or JSON.
 //!
@@ -14,6 +16,7 @@
 //! (0, 0); frames named `a_from_b` (`p_a = R p_b + t`). See each crate's own
 //! `# Conventions` and `docs/conventions.md`.
 
+pub mod handeye_images;
 pub mod io;
 pub mod overlay;
 

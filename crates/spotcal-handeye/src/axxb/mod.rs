@@ -175,16 +175,29 @@ pub fn calibrate(
     config: &HandEyeConfig,
 ) -> Result<EyeInHandCalibration, HandEyeError> {
     let initial = closed_form(poses, config)?;
-    let inverted: Vec<HandEyePose> = poses
+    // The closed form checked the poses; the inverted ones pass the same checks.
+    let r = axyb::refine_checked(&inverted(poses), initial.as_axyb(), config)?;
+    Ok(from_axyb(initial, r, poses))
+}
+
+/// The poses in the `AX = YB` form: `base_from_ee` inverted, the camera's as measured.
+fn inverted(poses: &[HandEyePose]) -> Vec<HandEyePose> {
+    poses
         .iter()
         .map(|p| HandEyePose::new(p.base_from_ee.inverse(), p.camera_from_target))
-        .collect();
-    // The closed form checked the poses; the inverted ones pass the same checks.
-    let r = axyb::refine_checked(&inverted, initial.as_axyb(), config)?;
+        .collect()
+}
+
+/// The eye-in-hand result from the `AX = YB` refinement on [`inverted`] poses.
+fn from_axyb(
+    initial: EyeInHandTransforms,
+    r: axyb::HandEyeCalibration,
+    poses: &[HandEyePose],
+) -> EyeInHandCalibration {
     let camera_from_ee = r.camera_from_base;
     let covariance = from_axyb_covariance(&camera_from_ee, &r.covariance);
     let std = HandEyeStd::from_covariance(&covariance);
-    Ok(EyeInHandCalibration {
+    EyeInHandCalibration {
         ee_from_camera: camera_from_ee.inverse(),
         base_from_target: r.ee_from_target,
         closed_form: initial,
@@ -199,7 +212,109 @@ pub fn calibrate(
         iterations: r.iterations,
         converged: r.converged,
         warnings: crate::checks::motion_warnings(poses),
+    }
+}
+
+/// [`calibrate`] with each pose's residual whitened by its measured covariance (see
+/// [`axyb::calibrate_weighted`]: the same covariance convention for
+/// `camera_from_target`, which eye-in-hand uses as measured).
+///
+/// # Errors
+/// As [`calibrate`] and [`axyb::calibrate_weighted`].
+pub fn calibrate_weighted(
+    poses: &[HandEyePose],
+    pose_covariances: &[nalgebra::Matrix6<f64>],
+    config: &HandEyeConfig,
+) -> Result<EyeInHandCalibration, HandEyeError> {
+    let whiten = axyb::whitening(poses.len(), pose_covariances)?;
+    let initial = closed_form(poses, config)?;
+    let r = axyb::weighted_checked(
+        &inverted(poses),
+        &whiten,
+        pose_covariances,
+        initial.as_axyb(),
+        config,
+    )?;
+    Ok(from_axyb(initial, r, poses))
+}
+
+/// The result of [`refine_pixels`].
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct EyeInHandPixelCalibration {
+    /// The refined transforms.
+    pub transforms: EyeInHandTransforms,
+    /// Per observation (in the order given), detected minus predicted pixel, px.
+    pub residuals_px: Vec<nalgebra::Vector2<f64>>,
+    /// Per view, the RMS distance between detected and predicted pixels, px.
+    pub view_rms_px: Vec<f64>,
+    /// `sum((residual / sigma)^2) / (2m - 12)`.
+    pub variance_factor: f64,
+    /// Standard deviations from [`Self::covariance`].
+    pub std: EyeInHandStd,
+    /// First-order covariance, 12 x 12, ordered as [`EyeInHandCalibration::covariance`].
+    pub covariance: SMatrix<f64, 12, 12>,
+    /// Levenberg-Marquardt iterations.
+    pub iterations: usize,
+    /// Whether a convergence test was met.
+    pub converged: bool,
+}
+
+/// Maximum-likelihood refinement of both eye-in-hand transforms on the pixels of every
+/// image ([`axyb::refine_pixels`] on `camera_from_target_i = ee_from_camera^-1
+/// base_from_ee_i^-1 base_from_target`, the robot poses as given).
+///
+/// # Errors
+/// As [`axyb::refine_pixels`].
+pub fn refine_pixels(
+    projection: &dyn axyb::TargetProjection,
+    base_from_ee: &[Isometry3<f64>],
+    observations: &[axyb::PixelObservation],
+    initial: &EyeInHandTransforms,
+    config: &HandEyeConfig,
+) -> Result<EyeInHandPixelCalibration, HandEyeError> {
+    let inverted: Vec<Isometry3<f64>> = base_from_ee.iter().map(|a| a.inverse()).collect();
+    let r = axyb::refine_pixels(
+        projection,
+        &inverted,
+        observations,
+        &initial.as_axyb(),
+        config,
+    )?;
+    let camera_from_ee = r.transforms.camera_from_base;
+    let covariance = from_axyb_covariance(&camera_from_ee, &r.covariance);
+    let std = HandEyeStd::from_covariance(&covariance);
+    Ok(EyeInHandPixelCalibration {
+        transforms: EyeInHandTransforms::new(camera_from_ee.inverse(), r.transforms.ee_from_target),
+        residuals_px: r.residuals_px,
+        view_rms_px: r.view_rms_px,
+        variance_factor: r.variance_factor,
+        std: EyeInHandStd {
+            ee_from_camera: std.camera_from_base,
+            base_from_target: std.ee_from_target,
+        },
+        covariance,
+        iterations: r.iterations,
+        converged: r.converged,
     })
+}
+
+/// The covariance [`refine_pixels`] would report for planned robot poses (see
+/// [`axyb::predict_pixels`]), ordered as [`EyeInHandCalibration::covariance`].
+///
+/// # Errors
+/// As [`axyb::predict_pixels`].
+pub fn predict_pixels(
+    projection: &dyn axyb::TargetProjection,
+    base_from_ee: &[Isometry3<f64>],
+    observations: &[axyb::PixelObservation],
+    nominal: &EyeInHandTransforms,
+    config: &HandEyeConfig,
+) -> Result<SMatrix<f64, 12, 12>, HandEyeError> {
+    let inverted: Vec<Isometry3<f64>> = base_from_ee.iter().map(|a| a.inverse()).collect();
+    let nominal = nominal.as_axyb();
+    let cov = axyb::predict_pixels(projection, &inverted, observations, &nominal, config)?;
+    Ok(from_axyb_covariance(&nominal.camera_from_base, &cov))
 }
 
 /// The covariance of `(ee_from_camera, base_from_target)` from that of

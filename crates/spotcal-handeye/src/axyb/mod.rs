@@ -15,6 +15,7 @@
 //! |---|---|---|
 //! | [`closed_form`] | Dornaika & Horaud, "Simultaneous robot-world and hand-eye calibration", IEEE T-RA 14(4), 1998: rotations as unit quaternions from the eigenvector of a quadratic form in both quaternions jointly, then the translations by linear least squares | none: `cv::calibrateRobotWorldHandEye` offers Shah's and Li's closed forms for the same model; `CALIB_HAND_EYE_HORAUD` of `cv::calibrateHandEye` is Horaud & Dornaika's 1995 AX=XB method |
 //! | [`calibrate`] | the closed form, then Levenberg-Marquardt on per-pose residuals of both transforms (the paper's nonlinear alternative, here on SO(3) with local rotation increments) | none (OpenCV's robot-world methods are closed forms only) |
+//! | [`refine_pixels`] | the same on the pixels with any model of where a target point appears ([`TargetProjection`], e.g. a circle's image centre) and a sigma per pixel | none |
 //! | [`refine_reprojection`] | Levenberg-Marquardt on the pixel reprojection error of the target points in every image (maximum likelihood when the pixels are the noisy measurements and the robot is exact) | none |
 //!
 //! Rotation parameters are updated on the manifold: `R = R_0 exp([w]x)`, `w` a rotation
@@ -29,11 +30,15 @@
 //! stacked `w_j`: the second must reach [`HandEyeConfig::min_rotation_spread`].
 
 mod dornaika_horaud;
+mod pixels;
 mod refine;
 mod reprojection;
 #[cfg(test)]
 mod tests;
 
+pub use pixels::{
+    PixelCalibration, PixelObservation, TargetProjection, predict_pixels, refine_pixels,
+};
 pub use reprojection::{
     ReprojectionCalibration, ReprojectionConfig, ReprojectionView, refine_reprojection,
 };
@@ -389,6 +394,107 @@ pub(crate) fn refine_checked(
         covariance: refined.covariance,
         rotation_weight: weight,
         iterations,
+        converged: refined.converged,
+        warnings: crate::checks::motion_warnings(poses),
+    })
+}
+
+/// Closed form, then Levenberg-Marquardt on the pose residuals in the target frame, each
+/// pose's whitened by its own covariance: the maximum-likelihood estimate for Gaussian
+/// pose errors of known covariance (from PnP, e.g. `spotcal_camera::fit_pose`). No
+/// length-per-radian weight is needed or estimated ([`HandEyeCalibration::rotation_weight`]
+/// holds the poses' mean translation-to-rotation sigma ratio, for information).
+///
+/// `pose_covariances[i]` (6 x 6) is that of `poses[i].camera_from_target` in right
+/// increments `camera_from_target * (exp(w), v)`: the rotation vector `w` (rad), then the
+/// translation `v` (mm), both in the target frame. [`HandEyeConfig::residual_frame`] and
+/// [`HandEyeConfig::rotation_weight`] are not used. The covariance is `(J^T J)^-1` of the
+/// whitened problem, times the variance factor `SS / (6n - 12)` when that is above 1 (the
+/// poses scatter more than their covariances say).
+///
+/// # Errors
+/// As [`calibrate`]; [`HandEyeError::LengthMismatch`] when there is not one covariance
+/// per pose and [`HandEyeError::InvalidParameter`] for one that is not symmetric positive
+/// definite.
+pub fn calibrate_weighted(
+    poses: &[HandEyePose],
+    pose_covariances: &[nalgebra::Matrix6<f64>],
+    config: &HandEyeConfig,
+) -> Result<HandEyeCalibration, HandEyeError> {
+    let whiten = whitening(poses.len(), pose_covariances)?;
+    let initial = closed_form(poses, config)?;
+    weighted_checked(poses, &whiten, pose_covariances, initial, config)
+}
+
+/// The whitening factors `U` (`U^T U = C^-1`) of the poses' covariances.
+pub(crate) fn whitening(
+    n: usize,
+    covariances: &[nalgebra::Matrix6<f64>],
+) -> Result<Vec<nalgebra::Matrix6<f64>>, HandEyeError> {
+    if covariances.len() != n {
+        return Err(HandEyeError::LengthMismatch {
+            what: "poses and pose covariances",
+            left: n,
+            right: covariances.len(),
+        });
+    }
+    covariances
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let bad = |why: &str| HandEyeError::InvalidParameter {
+                name: "pose_covariances",
+                reason: format!("pose {i}: {why}"),
+            };
+            if c.iter().any(|v| !v.is_finite()) {
+                return Err(bad("not finite"));
+            }
+            if (c - c.transpose()).amax() > 1e-9 * c.amax() {
+                return Err(bad("not symmetric"));
+            }
+            let info = c
+                .cholesky()
+                .ok_or_else(|| bad("not positive definite"))?
+                .inverse();
+            let l = info
+                .cholesky()
+                .ok_or_else(|| bad("not positive definite"))?
+                .l();
+            Ok(l.transpose())
+        })
+        .collect()
+}
+
+/// [`calibrate_weighted`] after its checks.
+pub(crate) fn weighted_checked(
+    poses: &[HandEyePose],
+    whiten: &[nalgebra::Matrix6<f64>],
+    covariances: &[nalgebra::Matrix6<f64>],
+    initial: HandEyeTransforms,
+    config: &HandEyeConfig,
+) -> Result<HandEyeCalibration, HandEyeError> {
+    let (refined, _) = refine::refine_whitened(poses, whiten, &initial, config.max_iterations)?;
+    let residuals = pose_residuals(poses, &refined.transforms, ResidualFrame::Target);
+    let (mut var_t, mut var_r) = (0.0, 0.0);
+    for c in covariances {
+        var_r += c[(0, 0)] + c[(1, 1)] + c[(2, 2)];
+        var_t += c[(3, 3)] + c[(4, 4)] + c[(5, 5)];
+    }
+    let ratio = (var_t / var_r).sqrt();
+    Ok(HandEyeCalibration {
+        camera_from_base: refined.transforms.camera_from_base,
+        ee_from_target: refined.transforms.ee_from_target,
+        closed_form: initial,
+        rms: rms(&residuals),
+        residuals,
+        std: HandEyeStd::from_covariance(&refined.covariance),
+        covariance: refined.covariance,
+        rotation_weight: if ratio.is_finite() {
+            ratio
+        } else {
+            DEFAULT_ROTATION_WEIGHT
+        },
+        iterations: refined.iterations,
         converged: refined.converged,
         warnings: crate::checks::motion_warnings(poses),
     })

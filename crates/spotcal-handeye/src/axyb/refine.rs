@@ -24,7 +24,8 @@
 //! ```
 
 use nalgebra::{
-    DMatrix, DVector, Isometry3, Matrix3, SMatrix, Translation3, UnitQuaternion, Vector3,
+    DMatrix, DVector, Isometry3, Matrix3, Matrix6, SMatrix, Translation3, UnitQuaternion, Vector3,
+    Vector6,
 };
 use spotcal_geometry::lsq::{LevenbergMarquardt, Problem, Report};
 use spotcal_geometry::rotation::{
@@ -136,6 +137,9 @@ type PoseData = (Matrix3<f64>, Vector3<f64>, Matrix3<f64>, Vector3<f64>);
 
 struct PoseProblem<'a> {
     poses: &'a [HandEyePose],
+    /// Per pose, `U` with `U^T U` the inverse of its covariance: the residuals are
+    /// `U r` (whitened; `weight` is then 1).
+    whiten: Option<&'a [Matrix6<f64>]>,
     weight: f64,
     frame: ResidualFrame,
     param: Parametrisation,
@@ -169,10 +173,15 @@ impl Problem for PoseProblem<'_> {
                 }
             };
             let r = rotation_vector_from_rotation(&nalgebra::Rotation3::from_matrix_unchecked(re));
+            let mut e = Vector6::zeros();
             for k in 0..3 {
-                out[6 * i + k] = self.weight * r[k];
-                out[6 * i + 3 + k] = t[k];
+                e[k] = self.weight * r[k];
+                e[3 + k] = t[k];
             }
+            if let Some(u) = self.whiten {
+                e = u[i] * e;
+            }
+            out.fixed_rows_mut::<6>(6 * i).copy_from(&e);
         }
         Ok(())
     }
@@ -224,6 +233,10 @@ impl Problem for PoseProblem<'_> {
                     }
                 }
             }
+            if let Some(u) = self.whiten {
+                let block = u[i] * out.fixed_rows::<6>(6 * i);
+                out.fixed_rows_mut::<6>(6 * i).copy_from(&block);
+            }
         }
         Ok(())
     }
@@ -254,6 +267,34 @@ pub(super) fn refine_poses(
         iterations: report.iterations,
         converged: report.termination.converged(),
     })
+}
+
+/// Refine from `initial` on the residuals in the target frame whitened by each pose's
+/// covariance (`whiten[i]^T whiten[i]` its inverse). The covariance is the unscaled
+/// `(J^T J)^-1`, times the variance factor `SS / (6n - 12)` when that is above 1; the
+/// factor is returned too.
+pub(super) fn refine_whitened(
+    poses: &[HandEyePose],
+    whiten: &[Matrix6<f64>],
+    initial: &HandEyeTransforms,
+    max_iterations: usize,
+) -> Result<(Refined, f64), HandEyeError> {
+    let mut problem = pose_problem(poses, initial, 1.0, ResidualFrame::Target);
+    problem.whiten = Some(whiten);
+    let report = LevenbergMarquardt::default()
+        .max_iterations(max_iterations)
+        .solve(&problem, Parametrisation::start(initial))?;
+    let dof = (6 * poses.len()).saturating_sub(12).max(1) as f64;
+    let factor = report.residuals.norm_squared() / dof;
+    Ok((
+        Refined {
+            transforms: problem.param.transforms(&report.params),
+            covariance: problem.param.covariance(&report, Some(1.0))? * factor.max(1.0),
+            iterations: report.iterations,
+            converged: report.termination.converged(),
+        },
+        factor,
+    ))
 }
 
 /// One variance-component step: the length-per-radian weight `sigma_t / sigma_r` with
@@ -308,6 +349,7 @@ fn pose_problem<'a>(
         .collect();
     PoseProblem {
         poses,
+        whiten: None,
         weight,
         frame,
         param: Parametrisation::new(at),
