@@ -43,6 +43,7 @@ impl From<&str> for Failure {
 pub mod camera_scene;
 pub mod camera_study;
 pub mod demo;
+pub mod handeye_scene;
 pub mod laser_scene;
 pub mod laser_study;
 pub mod led_scene;

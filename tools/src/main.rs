@@ -50,6 +50,86 @@ enum Command {
     /// Camera calibration tilt study: the centroid model (OpenCV's) against spotcal's
     /// feature model on renders, 5 tilt bands: CSV, SVG and a markdown table.
     StudyCamera(CameraStudyArgs),
+    /// Eye-in-hand renders: a camera on the hand viewing an asymmetric circle grid, with
+    /// the images, target.json, intrinsics.json, robot_poses.json and truth.json (input
+    /// for `spotcal handeye --setup eye-in-hand --target --intrinsics --robot-poses`).
+    HandeyeRenders(HandeyeRendersArgs),
+}
+
+#[derive(clap::Args)]
+#[command(allow_negative_numbers = true)]
+struct HandeyeRendersArgs {
+    /// Views, 1 to 200 (about 0.3 s each; hand-eye needs at least 3).
+    #[arg(long, default_value_t = 15, value_parser = args::count(args::CAMERA_VIEWS))]
+    views: usize,
+    /// Seed (ChaCha8).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Read noise, DN, 0 to 100 (dark circles 180 DN below a 225 DN ground).
+    #[arg(long, default_value_t = 1.0, value_parser = args::within(args::CAMERA_NOISE_DN.0, args::CAMERA_NOISE_DN.1, "DN"))]
+    noise: f64,
+    /// Output folder: view-001.png ..., target.json, intrinsics.json, robot_poses.json,
+    /// truth.json.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn handeye_renders(a: &HandeyeRendersArgs) -> Result<(), Failure> {
+    use rayon::prelude::*;
+    use spotcal_tools::{camera_scene, handeye_scene as scene};
+    make_dir(&a.out)?;
+    let cam = camera_scene::true_camera()?;
+    let target = scene::target()?;
+    let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
+    let views: Vec<_> = (0..a.views)
+        .map(|_| scene::camera_from_target(&mut rng, &target))
+        .collect();
+    let names: Vec<String> = (1..=a.views).map(|i| format!("view-{i:03}.png")).collect();
+    views
+        .par_iter()
+        .zip(&names)
+        .enumerate()
+        .map(|(i, (p, name))| -> Result<(), Failure> {
+            let mut r = ChaCha8Rng::seed_from_u64(
+                a.seed.wrapping_mul(1_000_003).wrapping_add(i as u64 + 1),
+            );
+            // Bright discs on 40 DN, then the negative: dark circles on 215 DN.
+            let px = camera_scene::render_view(&cam, p, &target, a.noise, &mut r)?;
+            let px: Vec<f64> = px.iter().map(|v| 255.0 - v).collect();
+            let path = a.out.join(name);
+            spotcal::render::to_gray8(&px, camera_scene::WIDTH, camera_scene::HEIGHT)
+                .map_err(|e| Failure::Compute(e.to_string()))?
+                .save(&path)
+                .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))
+        })
+        .collect::<Result<Vec<()>, Failure>>()?;
+    let robot: Vec<(String, _)> = names
+        .iter()
+        .zip(&views)
+        .map(|(n, b)| (n.clone(), scene::base_from_ee(b)))
+        .collect();
+    let truth = json!({
+        "ee_from_camera": io::rigid_json(&scene::ee_from_camera()),
+        "base_from_target": io::rigid_json(&scene::base_from_target()),
+        "views": names.iter().zip(&views).map(|(n, b)| json!({
+            "image": n, "camera_from_target": io::rigid_json(b),
+        })).collect::<Vec<_>>(),
+        "noise_dn": a.noise,
+        "seed": a.seed,
+    });
+    let w = |name: &str, v: &serde_json::Value| {
+        io::write_json(v, Some(&a.out.join(name))).map_err(|e| Failure::Input(e.to_string()))
+    };
+    w("target.json", &scene::target_json())?;
+    w("intrinsics.json", &io::intrinsics_json(&cam))?;
+    w("robot_poses.json", &io::robot_poses_json(&robot))?;
+    w("truth.json", &truth)?;
+    eprintln!(
+        "handeye-renders: {} views and their files in {}",
+        a.views,
+        a.out.display()
+    );
+    Ok(())
 }
 
 #[derive(clap::Args)]
@@ -723,6 +803,7 @@ fn main() -> ExitCode {
         Command::StudyPdtpm(a) => study_pdtpm(a),
         Command::StudyCamera(a) => study_camera(a),
         Command::CameraRenders(a) => camera_renders(a),
+        Command::HandeyeRenders(a) => handeye_renders(a),
         // Generators: their failures are the scene's or the output's (bad input).
         Command::HomographyPairs(a) => homography_pairs(a).map_err(Failure::Input),
         Command::RenderLeds(a) => render_leds(a).map_err(Failure::Input),

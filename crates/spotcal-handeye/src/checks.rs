@@ -108,7 +108,7 @@ pub const WEAK_ROTATION_SPREAD: f64 = 0.1745;
 /// What is weak about the robot's motions, with what to add: few poses, little rotation,
 /// rotations (nearly) about one axis. Empty for a good design. The RMS rotation about
 /// each principal axis of the relative rotation vectors `w_j = log(R_ee0^T R_eej)`.
-pub(crate) fn motion_warnings(poses: &[HandEyePose]) -> Vec<String> {
+pub fn motion_warnings(poses: &[HandEyePose]) -> Vec<String> {
     let mut warnings = Vec::new();
     if poses.len() < FEW_POSES {
         warnings.push(format!(

@@ -20,7 +20,7 @@
 
 mod checks;
 
-pub use checks::{FEW_POSES, WEAK_ROTATION_SPREAD};
+pub use checks::{FEW_POSES, WEAK_ROTATION_SPREAD, motion_warnings};
 mod error;
 #[cfg(test)]
 mod test_support;

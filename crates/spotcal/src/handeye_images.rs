@@ -111,6 +111,9 @@ pub struct ViewOutcome {
     /// The identification held only up to the target's symmetry (resolved from the
     /// robot's motion when used).
     pub ambiguous: bool,
+    /// The PnP pose against the calibration's prediction, `measured^-1 * predicted`:
+    /// its rotation angle (rad) and translation (mm).
+    pub pose_residual: Option<(f64, f64)>,
 }
 
 /// The result of [`calibrate_from_images`].
@@ -199,6 +202,7 @@ pub fn calibrate_from_images(
             pnp_rms_px: None,
             rms_px: None,
             ambiguous: false,
+            pose_residual: None,
         };
         let fit = identify_view(im.spots, target, &config.camera).and_then(|v| {
             out.points = v.indices.len();
@@ -375,6 +379,10 @@ pub fn calibrate_from_images(
             }
         }
         v.rms_px = (n > 0).then(|| (ss / n as f64).sqrt());
+        if let Some(b) = &v.camera_from_target {
+            let e = b.inverse() * predicted;
+            v.pose_residual = Some((e.rotation.angle(), e.translation.vector.norm()));
+        }
     }
     warnings.extend(motion_warnings);
     let dropped = views.iter().filter(|v| !v.used).count();
@@ -536,4 +544,157 @@ fn adjoint_inverse(s: &Isometry3<f64>) -> Matrix6<f64> {
     m.fixed_view_mut::<3, 3>(3, 0).copy_from(&(-rt * skew(&t)));
     m.fixed_view_mut::<3, 3>(3, 3).copy_from(&rt);
     m
+}
+
+/// What a planned set of robot poses would give (see [`predict`]).
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct PlanPrediction {
+    /// The predicted covariance of the two transforms, ordered as
+    /// [`ImagesCalibration::covariance`].
+    pub covariance: SMatrix<f64, 12, 12>,
+    /// Per planned pose, the target's circles expected in the image.
+    pub visible: Vec<usize>,
+    /// Poses whose image would not show the target well enough to identify it, and
+    /// weak motions.
+    pub warnings: Vec<String>,
+}
+
+impl PlanPrediction {
+    /// Predicted standard deviations, as [`ImagesCalibration::std`].
+    pub fn std(&self) -> [[f64; 3]; 4] {
+        let s = |k: usize| self.covariance[(k, k)].max(0.0).sqrt();
+        [
+            [s(0), s(1), s(2)],
+            [s(3), s(4), s(5)],
+            [s(6), s(7), s(8)],
+            [s(9), s(10), s(11)],
+        ]
+    }
+}
+
+/// A planned set of robot poses with guesses of the two transforms.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub struct Plan {
+    /// The planned robot poses.
+    pub base_from_ee: Vec<Isometry3<f64>>,
+    /// The guess of the first transform (as [`ImagesCalibration::first`]).
+    pub first: Isometry3<f64>,
+    /// The guess of the second.
+    pub second: Isometry3<f64>,
+    /// The expected centre noise, px per coordinate.
+    pub pixel_sigma: f64,
+}
+
+impl Plan {
+    /// A plan from its parts.
+    pub fn new(
+        base_from_ee: Vec<Isometry3<f64>>,
+        first: Isometry3<f64>,
+        second: Isometry3<f64>,
+        pixel_sigma: f64,
+    ) -> Self {
+        Self {
+            base_from_ee,
+            first,
+            second,
+            pixel_sigma,
+        }
+    }
+}
+
+/// Circles a view needs for its identification to count on it (the identification
+/// verifies what it finds; with fewer the pose is weak).
+pub const MIN_VISIBLE: usize = 6;
+
+/// A planning aid: the standard deviations [`calibrate_from_images`] would report for
+/// images taken at the planned robot poses, given guesses of the two transforms and the
+/// centres' noise (px per coordinate; spotcal's detector gives 0.01-0.05 px on good
+/// images), all in `plan`. Circles outside `camera`'s image (its size is needed) or behind it do not
+/// count; a pose that sees fewer than [`MIN_VISIBLE`] is left out with a warning.
+///
+/// # Errors
+/// [`HandEyeError::InvalidParameter`] for a camera without an image size or a bad sigma;
+/// [`HandEyeError::Degenerate`] when the usable poses do not determine both transforms
+/// (too few, rotations about one axis).
+pub fn predict(
+    setup: Setup,
+    camera: &Camera,
+    target: &Target,
+    plan: &Plan,
+    config: &HandEyeConfig,
+) -> Result<PlanPrediction, HandEyeError> {
+    let (first, second, pixel_sigma) = (&plan.first, &plan.second, plan.pixel_sigma);
+    let base_from_ee = &plan.base_from_ee;
+    if camera.image_size.is_none() {
+        return Err(HandEyeError::InvalidParameter {
+            name: "camera",
+            reason: "the planning aid needs the image size (image_size in the intrinsics)".into(),
+        });
+    }
+    if !(pixel_sigma.is_finite() && pixel_sigma > 0.0) {
+        return Err(HandEyeError::InvalidParameter {
+            name: "pixel_sigma",
+            reason: format!("must be finite and positive, got {pixel_sigma}"),
+        });
+    }
+    let mut warnings = Vec::new();
+    let mut visible = Vec::with_capacity(base_from_ee.len());
+    let mut robot = Vec::new();
+    let mut obs = Vec::new();
+    for (i, a) in base_from_ee.iter().enumerate() {
+        let b = camera_from_target(setup, first, second, a);
+        let seen: Vec<usize> = (0..target.points.len())
+            .filter(|&k| {
+                target
+                    .predicted_centre(camera, &b, k)
+                    .is_some_and(|p| camera.contains(&p))
+            })
+            .collect();
+        visible.push(seen.len());
+        if seen.len() < MIN_VISIBLE {
+            warnings.push(format!(
+                "planned pose {i}: only {} of the target's {} circles in the image; left out",
+                seen.len(),
+                target.points.len()
+            ));
+            continue;
+        }
+        let view = robot.len();
+        robot.push(*a);
+        obs.extend(seen.into_iter().map(|point| PixelObservation {
+            view,
+            point,
+            pixel: Point2::origin(),
+            sigma: pixel_sigma,
+        }));
+    }
+    let projection = CircleProjection { camera, target };
+    let covariance = match setup {
+        Setup::EyeToHand => axyb::predict_pixels(
+            &projection,
+            &robot,
+            &obs,
+            &spotcal_handeye::HandEyeTransforms::new(*first, *second),
+            config,
+        )?,
+        Setup::EyeInHand => axxb::predict_pixels(
+            &projection,
+            &robot,
+            &obs,
+            &axxb::EyeInHandTransforms::new(*first, *second),
+            config,
+        )?,
+    };
+    let poses: Vec<HandEyePose> = robot
+        .iter()
+        .map(|a| HandEyePose::new(*a, camera_from_target(setup, first, second, a)))
+        .collect();
+    warnings.extend(spotcal_handeye::motion_warnings(&poses));
+    Ok(PlanPrediction {
+        covariance,
+        visible,
+        warnings,
+    })
 }

@@ -14,7 +14,7 @@ use spotcal::camera::Target;
 use spotcal::geometry::camera::{Camera, Distortion, Intrinsics};
 use spotcal::geometry::nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use spotcal::handeye_images::{
-    ImageView, ImagesCalibration, ImagesConfig, Setup, calibrate_from_images,
+    ImageView, ImagesCalibration, ImagesConfig, Plan, Setup, calibrate_from_images, predict,
 };
 use spotcal::render::{PlaneDisc, SpotScene, render};
 use spotcal::spots::{Detector, DetectorConfig, FrameView, Polarity, Spot};
@@ -213,7 +213,10 @@ fn eye_in_hand_from_images_of_an_asymmetric_grid() {
     );
     let (r, t) = errors(&s.first, &cal.first);
     // 1 DN on 170 DN discs, 540 centres: measured 7e-6 rad and 0.001 mm.
-    assert!(r < 2e-4 && t < 0.05, "ee_from_camera off by {r} rad, {t} mm");
+    assert!(
+        r < 2e-4 && t < 0.05,
+        "ee_from_camera off by {r} rad, {t} mm"
+    );
     let z = worst_z(&cal, &s.first, &s.second);
     eprintln!(
         "eye-in-hand: {r:.2e} rad, {t:.3} mm; worst |z| {z:.2}; variance factor {:.2}",
@@ -228,6 +231,39 @@ fn eye_in_hand_from_images_of_an_asymmetric_grid() {
     for v in &cal.views {
         assert!(v.rms_px.unwrap() < 0.1, "{v:?}");
     }
+    // The planning aid at the true transforms, with the detector's RMS centre sigma,
+    // predicts the reported sigmas.
+    let cfg = spotcal::camera::CalibrationConfig::default();
+    let sig: Vec<f64> = s
+        .spots
+        .iter()
+        .flat_map(|sp| {
+            spotcal::camera::identify_view(sp, &target, &cfg)
+                .unwrap()
+                .sigmas
+        })
+        .collect();
+    let rms_sigma = (sig.iter().map(|x| x * x).sum::<f64>() / sig.len() as f64).sqrt();
+    let plan = Plan::new(s.robot.clone(), s.first, s.second, rms_sigma);
+    let p = predict(
+        Setup::EyeInHand,
+        &camera(),
+        &target,
+        &plan,
+        &Default::default(),
+    )
+    .unwrap();
+    let (ps, cs) = (p.std(), cal.std());
+    for b in 0..4 {
+        for k in 0..3 {
+            let ratio = ps[b][k] / cs[b][k];
+            assert!(
+                (0.75..1.33).contains(&ratio),
+                "block {b} axis {k}: predicted / reported {ratio}"
+            );
+        }
+    }
+    assert!(p.visible.iter().all(|&n| n == 45));
 }
 
 #[test]

@@ -24,6 +24,7 @@
 //! | `rigid` | the rigid transform `{"rotation", "translation"}` |
 //! | `laser` | laser samples and the laser calibration report |
 //! | `handeye` | hand-eye poses and the hand-eye report |
+//! | `handeye_images` | robot poses per image, the from-images report, the `--plan` file |
 //! | `pdtpm` | PDTPM geometry, measurements and the kinematic calibration report |
 
 use std::path::{Path, PathBuf};
@@ -37,6 +38,7 @@ mod calibration_images;
 mod camera;
 mod camera_plot;
 mod handeye;
+mod handeye_images;
 mod homography;
 mod image;
 mod intrinsics;
@@ -56,6 +58,10 @@ pub use calibration_images::{
 pub use camera::{camera_calibration_json, opencv_yaml, read_target, ros_yaml};
 pub use camera_plot::camera_calibration_svg;
 pub use handeye::{eye_in_hand_json, handeye_json, handeye_poses_json, read_handeye_poses};
+pub use handeye_images::{
+    MAX_ROBOT_POSES, handeye_images_json, read_plan, read_robot_poses, robot_poses_json,
+    setup_name, transform_names,
+};
 pub use homography::homography_json;
 pub use image::read_frame;
 pub use intrinsics::{intrinsics_json, read_intrinsics};

@@ -1,11 +1,15 @@
-//! `spotcal handeye --poses FILE [--method dornaika]`.
+//! `spotcal handeye --poses FILE [--method dornaika]`, `spotcal handeye --target FILE
+//! --intrinsics FILE --robot-poses FILE IMAGE...` (from images) and `spotcal handeye
+//! --plan FILE --target FILE --intrinsics FILE` (the planning aid).
 
 use std::path::PathBuf;
 
 use clap::ValueEnum;
 use serde_json::json;
 use spotcal::handeye::{HandEyeConfig, HandEyeError, ResidualFrame, calibrate};
+use spotcal::handeye_images::{ImageView, ImagesConfig, Setup, calibrate_from_images, predict};
 use spotcal::io;
+use spotcal::spots::{Detector, DetectorConfig, Polarity};
 
 use super::Failure;
 
@@ -46,8 +50,28 @@ pub(crate) enum FrameArg {
 pub(crate) struct Args {
     /// `{"poses": [{"base_from_ee": {rotation, translation}, "camera_from_target":
     /// {rotation, translation}}, ...]}` (mm), at least 3 poses rotating about two axes.
+    /// Or give images with --target, --intrinsics and --robot-poses.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["robot_poses", "plan"])]
+    poses: Option<PathBuf>,
+    /// From images: the target file (contract, "Target file").
     #[arg(long, value_name = "FILE")]
-    poses: PathBuf,
+    target: Option<PathBuf>,
+    /// From images: the camera's intrinsics (any `--intrinsics` format).
+    #[arg(long, value_name = "FILE")]
+    intrinsics: Option<PathBuf>,
+    /// From images: `{"poses": [{"image": "img_03.png", "base_from_ee": {..}}, ...]}`,
+    /// matched to the images by file name.
+    #[arg(long, value_name = "FILE", requires_all = ["target", "intrinsics"])]
+    robot_poses: Option<PathBuf>,
+    /// Planning aid: `{"poses": [{"base_from_ee": {..}}, ...], "<first>": {..},
+    /// "<second>": {..}, "pixel_sigma": 0.05}` (the setup's two transforms as guesses);
+    /// prints the standard deviations a calibration from images at these poses would
+    /// have. Needs --target and --intrinsics (with the image size).
+    #[arg(long, value_name = "FILE", requires_all = ["target", "intrinsics"], conflicts_with = "robot_poses")]
+    plan: Option<PathBuf>,
+    /// From images: the images (PNG, TIFF, PGM; 8 or 16 bit).
+    #[arg(value_name = "IMAGE", requires = "robot_poses")]
+    images: Vec<PathBuf>,
     /// Where the camera is. The input is the same in both: `camera_from_target` as the
     /// camera measures it (OpenCV's rvec/tvec, ViSP's cMo), never inverted.
     #[arg(long, value_enum, default_value = "eye-to-hand")]
@@ -69,7 +93,26 @@ pub(crate) struct Args {
 }
 
 pub(crate) fn run(a: &Args) -> Result<(), Failure> {
-    let poses = io::read_handeye_poses(&a.poses)?;
+    let setup = match a.setup {
+        SetupArg::EyeToHand => Setup::EyeToHand,
+        SetupArg::EyeInHand => Setup::EyeInHand,
+    };
+    if let (Some(plan), Some(target), Some(intrinsics)) = (&a.plan, &a.target, &a.intrinsics) {
+        return run_plan(a, setup, plan, target, intrinsics);
+    }
+    if let (Some(robot), Some(target), Some(intrinsics)) =
+        (&a.robot_poses, &a.target, &a.intrinsics)
+    {
+        return run_images(a, setup, robot, target, intrinsics);
+    }
+    let Some(poses_path) = &a.poses else {
+        return Err(Failure::Input(
+            "give --poses FILE, or images with --target, --intrinsics and --robot-poses, or \
+             --plan with --target and --intrinsics"
+                .into(),
+        ));
+    };
+    let poses = io::read_handeye_poses(poses_path)?;
     let (frame, frame_name) = match a.residual_frame {
         FrameArg::Target => (ResidualFrame::Target, "target"),
         FrameArg::Camera => (ResidualFrame::Camera, "camera"),
@@ -78,7 +121,7 @@ pub(crate) fn run(a: &Args) -> Result<(), Failure> {
     if let Some(w) = a.rotation_weight {
         cfg = cfg.rotation_weight(w);
     }
-    let context = a.poses.display().to_string();
+    let context = poses_path.display().to_string();
     let failure = |e: HandEyeError| match e {
         HandEyeError::Geometry(spotcal::geometry::GeometryError::DidNotConverge { .. }) => {
             Failure::Compute(format!("{context}: {e}"))
@@ -116,6 +159,125 @@ pub(crate) fn run(a: &Args) -> Result<(), Failure> {
     });
     out["method"] = json!(method);
     out["residual_frame"] = json!(frame_name);
+    io::ensure_finite(&out, "output")?;
+    io::write_json(&out, a.output.as_deref())?;
+    Ok(())
+}
+
+/// A hand-eye failure: not converging is a computation's failure, the rest the data's.
+fn handeye_failure(context: &str, e: HandEyeError) -> Failure {
+    match e {
+        HandEyeError::Geometry(spotcal::geometry::GeometryError::DidNotConverge { .. }) => {
+            Failure::Compute(format!("{context}: {e}"))
+        }
+        e => Failure::Input(format!("{context}: {e}")),
+    }
+}
+
+fn run_images(
+    a: &Args,
+    setup: Setup,
+    robot_path: &std::path::Path,
+    target_path: &std::path::Path,
+    intrinsics_path: &std::path::Path,
+) -> Result<(), Failure> {
+    let target = io::read_target(target_path)?;
+    let camera = io::read_intrinsics(intrinsics_path)?;
+    let robot = io::read_robot_poses(robot_path)?;
+    if a.images.is_empty() {
+        return Err(Failure::Input("no images given".into()));
+    }
+    let polarity = if target.dark {
+        Polarity::Dark
+    } else {
+        Polarity::Bright
+    };
+    let det = Detector::new(DetectorConfig::default().polarity(polarity))
+        .map_err(|e| Failure::Input(e.to_string()))?;
+    let mut spots = Vec::with_capacity(a.images.len());
+    let mut poses = Vec::with_capacity(a.images.len());
+    let mut names = Vec::with_capacity(a.images.len());
+    for path in &a.images {
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let pose = robot
+            .iter()
+            .find(|(image, _)| {
+                std::path::Path::new(image)
+                    .file_name()
+                    .map(|n| n.to_string_lossy())
+                    == Some(name.as_str().into())
+            })
+            .map(|(_, p)| *p)
+            .ok_or_else(|| {
+                Failure::Input(format!(
+                    "{}: no pose for image {name}",
+                    robot_path.display()
+                ))
+            })?;
+        let frame = io::read_frame(path)?;
+        spots.push(
+            det.detect(&frame)
+                .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?,
+        );
+        poses.push(pose);
+        names.push(path.display().to_string());
+    }
+    let images: Vec<ImageView<'_>> = spots
+        .iter()
+        .zip(&poses)
+        .map(|(s, p)| ImageView {
+            spots: s,
+            base_from_ee: *p,
+        })
+        .collect();
+    let cal = calibrate_from_images(setup, &camera, &target, &images, &ImagesConfig::default())
+        .map_err(|e| handeye_failure(&robot_path.display().to_string(), e))?;
+    if !cal.converged {
+        return Err(Failure::Compute(format!(
+            "{}: the refinement on the pixels did not converge in {} iterations",
+            robot_path.display(),
+            cal.iterations
+        )));
+    }
+    let out = io::handeye_images_json(&cal, &names);
+    io::ensure_finite(&out, "output")?;
+    io::write_json(&out, a.output.as_deref())?;
+    Ok(())
+}
+
+fn run_plan(
+    a: &Args,
+    setup: Setup,
+    plan_path: &std::path::Path,
+    target_path: &std::path::Path,
+    intrinsics_path: &std::path::Path,
+) -> Result<(), Failure> {
+    let target = io::read_target(target_path)?;
+    let camera = io::read_intrinsics(intrinsics_path)?;
+    let plan = io::read_plan(plan_path, setup)?;
+    let p = predict(setup, &camera, &target, &plan, &HandEyeConfig::default())
+        .map_err(|e| handeye_failure(&plan_path.display().to_string(), e))?;
+    let (first, second) = io::transform_names(setup);
+    let s = p.std();
+    let mut std = serde_json::Map::new();
+    std.insert(
+        first.into(),
+        json!({"rotation_rad": s[0], "translation": s[1]}),
+    );
+    std.insert(
+        second.into(),
+        json!({"rotation_rad": s[2], "translation": s[3]}),
+    );
+    let out = json!({
+        "setup": io::setup_name(setup),
+        "pixel_sigma": plan.pixel_sigma,
+        "predicted_std": std,
+        "visible": p.visible,
+        "warnings": p.warnings,
+    });
     io::ensure_finite(&out, "output")?;
     io::write_json(&out, a.output.as_deref())?;
     Ok(())
