@@ -21,7 +21,7 @@ fuzz_target!(|data: &[u8]| {
     if std::fs::write(path, body).is_err() {
         return;
     }
-    match pick % 10 {
+    match pick % 12 {
         0 => drop(io::read_layout(path)),
         1 => drop(io::read_calibration(path)),
         2 => drop(io::read_intrinsics(path)),
@@ -31,6 +31,8 @@ fuzz_target!(|data: &[u8]| {
         6 => drop(io::read_geometry(path)),
         7 => drop(io::read_measurements(path)),
         8 => drop(io::read_calibration_images(path)),
+        9 => drop(io::read_robot_poses(path)),
+        10 => drop(io::read_plan(path, spotcal::handeye_images::Setup::EyeInHand)),
         _ => drop(io::read_target(path)),
     }
 });

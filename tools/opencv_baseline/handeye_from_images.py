@@ -12,8 +12,8 @@ true intrinsics and the right correspondence: its grid points are matched to the
 circles by projecting the true pose (so a labelling error never counts against it), and
 `solvePnP` (SOLVEPNP_ITERATIVE) fits the circles' centres to the blob centres, as OpenCV's
 pipeline does. Prints, per method, the RMS over trials of the error of `ee_from_camera`
-(rotation angle, degrees; translation, mm), spotcal's ratio to the best OpenCV method,
-and spotcal's RMS z = error / reported sigma (rotation components and translation axes).
+(rotation angle, degrees; translation, mm), of spotcal's pose-level stage (`from_poses`)
+and its final answer, spotcal's ratio to the best OpenCV method, and spotcal's RMS z = error / reported sigma (rotation components and translation axes).
 """
 import argparse
 import json
@@ -124,7 +124,10 @@ def spotcal_trial(spotcal, d, n):
     s = o["std"]["ee_from_camera"]
     z = list(w / np.array(s["rotation_rad"])) + list(v / np.array(s["translation"]))
     used = sum(1 for x in o["views"] if x["used"])
-    return angle(e[:3, :3]), float(np.linalg.norm(ex[:3, 3] - tx[:3, 3])), z, used
+    # The pose-level stage (PnP poses weighted by their covariances) before the pixel ML.
+    px = rigid(o["from_poses"]["ee_from_camera"])
+    stage = (angle(tx[:3, :3].T @ px[:3, :3]), float(np.linalg.norm(px[:3, 3] - tx[:3, 3])))
+    return angle(e[:3, :3]), float(np.linalg.norm(ex[:3, 3] - tx[:3, 3])), z, used, stage
 
 
 def main():
@@ -137,7 +140,7 @@ def main():
     ap.add_argument("--first-seed", type=int, default=1)
     a = ap.parse_args()
     rows = {name: [] for name in METHODS}
-    ours, zs, used, cv_views = [], [], [], []
+    ours, zs, used, cv_views, stages = [], [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         for s in range(a.first_seed, a.first_seed + a.trials):
             d = os.path.join(tmp, f"t{s}")
@@ -150,8 +153,9 @@ def main():
             cv_views.append(cv["views"])
             for name in METHODS:
                 rows[name].append(cv[name])
-            r, t, z, u = spotcal_trial(a.spotcal, d, a.views)
+            r, t, z, u, stage = spotcal_trial(a.spotcal, d, a.views)
             ours.append((r, t))
+            stages.append(stage)
             zs.append(z)
             used.append(u)
     rms = lambda xs: float(np.sqrt(np.mean(np.square(xs))))
@@ -164,6 +168,8 @@ def main():
         best_r = rr if best_r is None else min(best_r, rr)
         best_t = tt if best_t is None else min(best_t, tt)
         print(f"{name:<12} {rr:12.5f} {tt:13.4f}")
+    sr, st = rms([o[0] for o in stages]), rms([o[1] for o in stages])
+    print(f"{'spotcal pose stage':<12} {sr:12.5f} {st:13.4f}")
     rr, tt = rms([o[0] for o in ours]), rms([o[1] for o in ours])
     print(f"{'spotcal':<12} {rr:12.5f} {tt:13.4f}")
     print(f"spotcal / best OpenCV: rotation {rr / best_r:.3f}, translation {tt / best_t:.3f}")

@@ -13,7 +13,7 @@ use spotcal::io;
 type Reader = fn(&Path) -> bool;
 
 /// Each reader, as "did it return Ok".
-const READERS: [(&str, Reader); 10] = [
+const READERS: [(&str, Reader); 13] = [
     ("layout", |p| io::read_layout(p).is_ok()),
     ("calibration", |p| io::read_calibration(p).is_ok()),
     ("intrinsics", |p| io::read_intrinsics(p).is_ok()),
@@ -25,6 +25,13 @@ const READERS: [(&str, Reader); 10] = [
     ("target", |p| io::read_target(p).is_ok()),
     ("calibration images", |p| {
         io::read_calibration_images(p).is_ok()
+    }),
+    ("robot poses", |p| io::read_robot_poses(p).is_ok()),
+    ("eye-in-hand plan", |p| {
+        io::read_plan(p, spotcal::handeye_images::Setup::EyeInHand).is_ok()
+    }),
+    ("eye-to-hand plan", |p| {
+        io::read_plan(p, spotcal::handeye_images::Setup::EyeToHand).is_ok()
     }),
 ];
 
@@ -54,6 +61,12 @@ fn seeds() -> Vec<String> {
     ));
     out.push(format!(
         r#"{{"poses": [{{"base_from_ee": {rigid}, "camera_from_target": {rigid}}}, {{"base_from_ee": {rigid}, "camera_from_target": {rigid}}}]}}"#
+    ));
+    out.push(format!(
+        r#"{{"poses": [{{"image": "a.png", "base_from_ee": {rigid}}}, {{"image": "b.png", "base_from_ee": {rigid}}}]}}"#
+    ));
+    out.push(format!(
+        r#"{{"poses": [{{"base_from_ee": {rigid}}}], "ee_from_camera": {rigid}, "base_from_target": {rigid}, "camera_from_base": {rigid}, "ee_from_target": {rigid}, "pixel_sigma": 0.05}}"#
     ));
     out.push(r#"{"image_size": [1024, 768], "camera_matrix": [[2048, 0, 511.5], [0, 2048, 383.5], [0, 0, 1]], "dist_coeffs": [0.1, 0, 0, 0, 0]}"#.into());
     out.push("%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\ncamera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n  data: [500., 0., 320., 0., 500., 240., 0., 0., 1.]\ndistortion_coefficients: !!opencv-matrix\n  rows: 1\n  cols: 5\n  dt: d\n  data: [0.1, 0., 0., 0., 0.]\n".into());
