@@ -115,12 +115,13 @@ def spotcal_trial(spotcal, d, n):
     truth = json.load(open(os.path.join(d, "truth.json")))
     tx = rigid(truth["ee_from_camera"])
     ex = rigid(o["ee_from_camera"])
-    # Right increments of the estimate about the truth: ex = tx (exp(w), v).
+    # The covariance's coordinates: the rotation's right increment (ex = tx exp(w)), the
+    # translation vector's own change.
     e = np.linalg.inv(tx) @ ex
     # The rotation vector of a small rotation (cv2.Rodrigues rounds tiny angles to 0).
     r = e[:3, :3]
     w = 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    v = e[:3, 3]
+    v = ex[:3, 3] - tx[:3, 3]
     s = o["std"]["ee_from_camera"]
     z = list(w / np.array(s["rotation_rad"])) + list(v / np.array(s["translation"]))
     used = sum(1 for x in o["views"] if x["used"])

@@ -87,6 +87,11 @@ impl ImagesConfig {
         self.handeye = h;
         self
     }
+    /// Set the largest accepted Mahalanobis distance of a view's pose.
+    pub fn max_pose_distance(mut self, d: f64) -> Self {
+        self.max_pose_distance = d;
+        self
+    }
 }
 
 /// What happened to one image.
@@ -127,8 +132,8 @@ pub struct ImagesCalibration {
     pub first: Isometry3<f64>,
     /// The second: `ee_from_target` (eye-to-hand) or `base_from_target` (eye-in-hand).
     pub second: Isometry3<f64>,
-    /// Covariance 12 x 12: rotation (rad, right increments) and translation (mm) of the
-    /// first transform, then of the second.
+    /// Covariance 12 x 12: rotation (rad, right increments) and translation (mm, the
+    /// translation vector's own components) of the first transform, then of the second.
     pub covariance: SMatrix<f64, 12, 12>,
     /// The pose-level calibration (weighted by the PnP covariances) the pixel refinement
     /// started from: first, second.
@@ -190,6 +195,15 @@ pub fn calibrate_from_images(
     images: &[ImageView<'_>],
     config: &ImagesConfig,
 ) -> Result<ImagesCalibration, HandEyeError> {
+    if !(config.max_pose_distance.is_finite() && config.max_pose_distance > 0.0) {
+        return Err(HandEyeError::InvalidParameter {
+            name: "max_pose_distance",
+            reason: format!(
+                "must be finite and positive, got {}",
+                config.max_pose_distance
+            ),
+        });
+    }
     let mut views: Vec<ViewOutcome> = Vec::with_capacity(images.len());
     let mut fitted: Vec<Option<(TargetView, TargetPose)>> = Vec::with_capacity(images.len());
     for im in images {

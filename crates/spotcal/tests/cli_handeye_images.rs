@@ -297,3 +297,31 @@ fn the_plan_scales_with_noise_and_poses_and_warns_about_blind_ones() {
             .contains("planned pose 8")
     );
 }
+
+#[test]
+fn too_few_usable_images_or_a_wrong_size_is_bad_input() {
+    let (d, mut images) = dataset("few", 2);
+    images.push(d.join("blank.png").display().to_string());
+    let a = args(&d, &images);
+    let argv: Vec<&str> = a.iter().map(String::as_str).collect();
+    let out = spotcal(&argv);
+    assert_bad_input(&out, "fewer than 3 usable images of 3");
+    // The reason names the image that failed.
+    assert!(String::from_utf8_lossy(&out.stderr).contains("image 2: target not found"));
+
+    let small = d.join("small.png");
+    to_gray8(&vec![215.0; 100 * 80], 100, 80)
+        .unwrap()
+        .save(&small)
+        .unwrap();
+    let mut robot = io::read_robot_poses(&d.join("robot_poses.json")).unwrap();
+    robot.push(("small.png".into(), Isometry3::identity()));
+    std::fs::write(
+        d.join("robot_poses.json"),
+        io::robot_poses_json(&robot).to_string(),
+    )
+    .unwrap();
+    let a = args(&d, &[small.display().to_string()]);
+    let argv: Vec<&str> = a.iter().map(String::as_str).collect();
+    assert_bad_input(&spotcal(&argv), "the intrinsics are for 640 x 480");
+}

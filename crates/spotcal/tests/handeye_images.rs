@@ -186,10 +186,11 @@ fn worst_z(
         .iter()
         .enumerate()
     {
-        // Right increments of the estimate: est = truth * (exp(w), v).
+        // The covariance's coordinates: the rotation's right increment, the translation
+        // vector's own change.
         let d = truth.inverse() * est;
         let w = d.rotation.scaled_axis();
-        let v = d.translation.vector;
+        let v = est.translation.vector - truth.translation.vector;
         for i in 0..3 {
             worst = worst
                 .max((w[i] / std[2 * k][i]).abs())

@@ -99,7 +99,8 @@ fn std_entry(cov: &SMatrix<f64, 12, 12>, block: usize) -> Value {
 }
 
 /// The report of a calibration from images (contract): the setup's two transforms with
-/// their `std`, `rms` (the PnP poses against the calibration's prediction: `rotation_rad`,
+/// their `std` (each rotation as its right increment, rad; each translation vector's
+/// own components, mm; as `spotcal handeye --poses`), `rms` (the PnP poses against the calibration's prediction: `rotation_rad`,
 /// `translation`; and `px`, all used centres), `from_poses` (the pose-level start),
 /// `variance_factor`, `warnings` and per image `"views"`: `image`, `used`, `reason` when
 /// not, `points`, `camera_from_target` (PnP) with its `std`, `pnp_rms_px`, `rms_px`
@@ -125,11 +126,16 @@ pub fn handeye_images_json(c: &ImagesCalibration, names: &[String]) -> Value {
             if let Some(p) = &v.camera_from_target {
                 e["camera_from_target"] = rigid_json(p);
             }
-            if let Some(cov) = &v.pose_covariance {
+            if let (Some(cov), Some(p)) = (&v.pose_covariance, &v.camera_from_target) {
+                // The rotation as a right increment; the translation vector's own (camera
+                // frame): t + R v, so R cov_v R^T.
+                let r = p.rotation.to_rotation_matrix().into_inner();
+                let ct = r * cov.fixed_view::<3, 3>(3, 3) * r.transpose();
                 let s = |k: usize| cov[(k, k)].max(0.0).sqrt();
+                let st = |k: usize| ct[(k, k)].max(0.0).sqrt();
                 e["camera_from_target_std"] = json!({
                     "rotation_rad": [s(0), s(1), s(2)],
-                    "translation": [s(3), s(4), s(5)],
+                    "translation": [st(0), st(1), st(2)],
                 });
             }
             if let Some(r) = v.pnp_rms_px {

@@ -218,6 +218,16 @@ fn run_images(
                 ))
             })?;
         let frame = io::read_frame(path)?;
+        if let Some([w, h]) = camera.image_size
+            && [frame.width(), frame.height()] != [w as usize, h as usize]
+        {
+            return Err(Failure::Input(format!(
+                "{}: {} x {} px, the intrinsics are for {w} x {h}",
+                path.display(),
+                frame.width(),
+                frame.height()
+            )));
+        }
         spots.push(
             det.detect(&frame)
                 .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?,
