@@ -156,14 +156,19 @@ impl ImagesCalibration {
     /// Standard deviations: rotation (rad) and translation (mm) of the first transform,
     /// then of the second.
     pub fn std(&self) -> [[f64; 3]; 4] {
-        let s = |k: usize| self.covariance[(k, k)].max(0.0).sqrt();
-        [
-            [s(0), s(1), s(2)],
-            [s(3), s(4), s(5)],
-            [s(6), s(7), s(8)],
-            [s(9), s(10), s(11)],
-        ]
+        std_of(&self.covariance)
     }
+}
+
+/// `sqrt(diag)` of a 12 x 12 covariance in blocks of three.
+fn std_of(c: &SMatrix<f64, 12, 12>) -> [[f64; 3]; 4] {
+    let s = |k: usize| c[(k, k)].max(0.0).sqrt();
+    [
+        [s(0), s(1), s(2)],
+        [s(3), s(4), s(5)],
+        [s(6), s(7), s(8)],
+        [s(9), s(10), s(11)],
+    ]
 }
 
 /// The projection of the target's circles for the pixel refinement.
@@ -577,13 +582,7 @@ pub struct PlanPrediction {
 impl PlanPrediction {
     /// Predicted standard deviations, as [`ImagesCalibration::std`].
     pub fn std(&self) -> [[f64; 3]; 4] {
-        let s = |k: usize| self.covariance[(k, k)].max(0.0).sqrt();
-        [
-            [s(0), s(1), s(2)],
-            [s(3), s(4), s(5)],
-            [s(6), s(7), s(8)],
-            [s(9), s(10), s(11)],
-        ]
+        std_of(&self.covariance)
     }
 }
 
