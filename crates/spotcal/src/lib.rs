@@ -7,7 +7,8 @@
 //! [`overlay`] draws results on images for a person to check. [`handeye_images`] is the
 //! pipeline from images of a target to hand-eye calibration (it joins the camera and
 //! hand-eye crates).
-//! [`io`] holds the file formats of the command-line contract (`cli-contract.md`); the
+//! [`commands`] are the contract's JSON commands as library functions (the CLI and the
+//! Python bindings call them). [`io`] holds the file formats of the command-line contract (`cli-contract.md`); the
 //! domain crates never see paths or JSON.
 //!
 //! # Conventions
@@ -16,6 +17,7 @@
 //! (0, 0); frames named `a_from_b` (`p_a = R p_b + t`). See each crate's own
 //! `# Conventions` and `docs/conventions.md`.
 
+pub mod commands;
 pub mod handeye_images;
 pub mod io;
 pub mod overlay;

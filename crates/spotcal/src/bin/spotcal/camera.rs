@@ -4,9 +4,10 @@
 use std::path::PathBuf;
 
 use clap::{Subcommand, ValueEnum};
-use spotcal::camera::{CalibrationConfig, CameraError, DistortionModel, calibrate};
+use spotcal::camera::{DistortionModel, ModelChoice};
+use spotcal::commands::{CameraOptions, camera_calibrate};
 use spotcal::io;
-use spotcal::spots::{Detector, DetectorConfig, Polarity, Spot};
+use spotcal::spots::Frame;
 
 use super::Failure;
 
@@ -77,55 +78,25 @@ pub(crate) fn run(cmd: &Command) -> Result<(), Failure> {
 
 fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
     let target = io::read_target(&a.target)?;
-    let polarity = if target.dark {
-        Polarity::Dark
-    } else {
-        Polarity::Bright
-    };
-    let det = Detector::new(DetectorConfig::default().polarity(polarity))
-        .map_err(|e| Failure::Input(e.to_string()))?;
-    let mut size: Option<[u32; 2]> = None;
-    let mut spots: Vec<Vec<Spot>> = Vec::with_capacity(a.images.len());
-    for path in &a.images {
-        let frame = io::read_frame(path)?;
-        let here = [frame.width() as u32, frame.height() as u32];
-        match size {
-            None => size = Some(here),
-            Some(s) if s != here => {
-                return Err(Failure::Input(format!(
-                    "{}: {} x {} px, the first image is {} x {}",
-                    path.display(),
-                    here[0],
-                    here[1],
-                    s[0],
-                    s[1]
-                )));
-            }
-            _ => {}
-        }
-        spots.push(
-            det.detect(&frame)
-                .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?,
-        );
-    }
-    let size = size.ok_or_else(|| Failure::Input("no images".into()))?;
-    let config = match a.model {
-        ModelArg::Auto => CalibrationConfig::default().auto_model(),
-        ModelArg::Pinhole => CalibrationConfig::default().model(DistortionModel::Pinhole),
-        ModelArg::K1 => CalibrationConfig::default().model(DistortionModel::K1),
-        ModelArg::K1k2 => CalibrationConfig::default().model(DistortionModel::K1K2),
-        ModelArg::Opencv5 => CalibrationConfig::default().model(DistortionModel::OpenCv5),
-    }
-    .skew(a.skew);
-    let refs: Vec<&[Spot]> = spots.iter().map(Vec::as_slice).collect();
-    let cal = calibrate(&refs, &target, size, &config).map_err(|e| match e {
-        CameraError::NotEnoughViews { .. } | CameraError::Degenerate { .. } => {
-            Failure::Input(e.to_string())
-        }
-        e => Failure::Compute(e.to_string()),
-    })?;
+    let frames: Vec<Frame> = a
+        .images
+        .iter()
+        .map(|p| io::read_frame(p))
+        .collect::<Result<_, _>>()?;
     let names: Vec<String> = a.images.iter().map(|p| p.display().to_string()).collect();
-    let report = io::camera_calibration_json(&cal, &names);
+    let named: Vec<(String, &Frame)> = names.iter().cloned().zip(&frames).collect();
+    let model = match a.model {
+        ModelArg::Auto => ModelChoice::Auto,
+        ModelArg::Pinhole => ModelChoice::Fixed(DistortionModel::Pinhole),
+        ModelArg::K1 => ModelChoice::Fixed(DistortionModel::K1),
+        ModelArg::K1k2 => ModelChoice::Fixed(DistortionModel::K1K2),
+        ModelArg::Opencv5 => ModelChoice::Fixed(DistortionModel::OpenCv5),
+    };
+    let (report, cal) = camera_calibrate(
+        &target,
+        &named,
+        &CameraOptions::default().model(model).skew(a.skew),
+    )?;
     // The plot first: a path it cannot be written to leaves no other output behind.
     if let Some(p) = &a.plot {
         let svg = io::camera_calibration_svg(&cal, &names)?;

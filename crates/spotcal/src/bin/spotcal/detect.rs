@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 
 use clap::ValueEnum;
 use serde_json::json;
+use spotcal::commands::{detect_image_json, parse_threshold};
 use spotcal::io;
-use spotcal::spots::{Detector, DetectorConfig, LaserConfig, Polarity, Threshold};
+use spotcal::spots::{Detector, DetectorConfig, LaserConfig, Polarity};
 
 use super::Failure;
 
@@ -67,15 +68,7 @@ pub(crate) struct Args {
 }
 
 fn config(a: &Args) -> Result<DetectorConfig, Failure> {
-    let threshold = match a.threshold.as_str() {
-        "auto" => Threshold::Auto { k_sigma: 5.0 },
-        "otsu" => Threshold::Otsu,
-        v => Threshold::Value(v.parse::<f64>().map_err(|_| {
-            Failure::Input(format!(
-                "--threshold: expected auto, otsu or a number, got {v:?}"
-            ))
-        })?),
-    };
+    let threshold = parse_threshold(&a.threshold).map_err(Failure::Input)?;
     let mut c = DetectorConfig::default()
         .threshold(threshold)
         .polarity(match a.polarity {
@@ -133,13 +126,12 @@ pub(crate) fn run(a: &Args) -> Result<(), Failure> {
                 Failure::Input(format!("{}: cannot write overlay: {e}", target.display()))
             })?;
         }
-        let list: Vec<_> = spots.iter().map(|s| io::spot_json(s, a.contours)).collect();
-        images.push(json!({
-            "path": path.display().to_string(),
-            "width": frame.width(), "height": frame.height(),
-            "bit_depth": frame.bit_depth(),
-            "spots": list,
-        }));
+        images.push(detect_image_json(
+            &path.display().to_string(),
+            &frame,
+            &spots,
+            a.contours,
+        ));
     }
     io::write_json(&json!({ "images": images }), a.output.as_deref())?;
     Ok(())

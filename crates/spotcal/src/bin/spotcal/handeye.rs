@@ -6,7 +6,8 @@ use std::path::PathBuf;
 
 use clap::ValueEnum;
 use serde_json::json;
-use spotcal::handeye::{HandEyeConfig, HandEyeError, ResidualFrame, calibrate};
+use spotcal::commands::{HandEyeOptions, handeye_poses};
+use spotcal::handeye::{HandEyeConfig, HandEyeError, ResidualFrame};
 use spotcal::handeye_images::{ImageView, ImagesConfig, Setup, calibrate_from_images, predict};
 use spotcal::io;
 use spotcal::spots::{Detector, DetectorConfig, Polarity};
@@ -113,53 +114,20 @@ pub(crate) fn run(a: &Args) -> Result<(), Failure> {
         ));
     };
     let poses = io::read_handeye_poses(poses_path)?;
-    let (frame, frame_name) = match a.residual_frame {
-        FrameArg::Target => (ResidualFrame::Target, "target"),
-        FrameArg::Camera => (ResidualFrame::Camera, "camera"),
-    };
-    let mut cfg = HandEyeConfig::default().residual_frame(frame);
+    let mut options =
+        HandEyeOptions::default()
+            .setup(setup)
+            .residual_frame(match a.residual_frame {
+                FrameArg::Target => ResidualFrame::Target,
+                FrameArg::Camera => ResidualFrame::Camera,
+            });
     if let Some(w) = a.rotation_weight {
-        cfg = cfg.rotation_weight(w);
+        options = options.rotation_weight(w);
     }
-    let context = poses_path.display().to_string();
-    let failure = |e: HandEyeError| match e {
-        HandEyeError::Geometry(spotcal::geometry::GeometryError::DidNotConverge { .. }) => {
-            Failure::Compute(format!("{context}: {e}"))
-        }
-        HandEyeError::NotEnoughPoints { needed, got } => Failure::Input(format!(
-            "{context}: not enough poses: needed {needed}, got {got}"
-        )),
-        // Degenerate rotations, singular systems, invalid options: the data or options.
-        e => Failure::Input(format!("{context}: {e}")),
-    };
-    let not_converged = |iterations: usize| {
-        Failure::Compute(format!(
-            "{context}: refinement did not converge in {iterations} iterations"
-        ))
-    };
-    let (mut out, method) = match (a.setup, a.method) {
-        (SetupArg::EyeToHand, Method::Dornaika) => {
-            let cal = calibrate(&poses, &cfg).map_err(failure)?;
-            if !cal.converged {
-                return Err(not_converged(cal.iterations));
-            }
-            (io::handeye_json(&cal), "dornaika")
-        }
-        (SetupArg::EyeInHand, Method::Dornaika) => {
-            let cal = spotcal::handeye::axxb::calibrate(&poses, &cfg).map_err(failure)?;
-            if !cal.converged {
-                return Err(not_converged(cal.iterations));
-            }
-            (io::eye_in_hand_json(&cal), "park-martin")
-        }
-    };
-    out["setup"] = json!(match a.setup {
-        SetupArg::EyeToHand => "eye-to-hand",
-        SetupArg::EyeInHand => "eye-in-hand",
-    });
-    out["method"] = json!(method);
-    out["residual_frame"] = json!(frame_name);
-    io::ensure_finite(&out, "output")?;
+    // One method per setup today (`--method dornaika`; Park-Martin's closed form starts
+    // eye-in-hand).
+    let Method::Dornaika = a.method;
+    let out = handeye_poses(&poses, &options, &poses_path.display().to_string())?;
     io::write_json(&out, a.output.as_deref())?;
     Ok(())
 }

@@ -3,13 +3,10 @@
 use std::path::PathBuf;
 
 use clap::ValueEnum;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use serde_json::json;
-use spotcal::geometry::homography::{self, MlConfig, MsacConfig};
+use spotcal::commands::{HomographyMethod, HomographyOptions, HomographyRefine, homography};
 use spotcal::io;
 
-use super::{Failure, geometry_failure};
+use super::Failure;
 
 #[derive(Clone, Copy, ValueEnum)]
 pub(crate) enum Method {
@@ -56,59 +53,24 @@ pub(crate) struct Args {
 
 pub(crate) fn run(args: &Args) -> Result<(), Failure> {
     let pairs = io::read_pairs(&args.pairs)?;
-    let context = args.pairs.display().to_string();
-    let fail = |e| geometry_failure(&context, e);
-    let (image, plane, inliers) = if args.robust {
-        let mut rng = ChaCha8Rng::seed_from_u64(args.seed);
-        let cfg = MsacConfig::default().threshold_px(args.threshold);
-        let r = homography::msac(&pairs.image, &pairs.plane, &cfg, &mut rng).map_err(fail)?;
-        let im = r.inliers.iter().map(|&i| pairs.image[i]).collect();
-        let pl = r.inliers.iter().map(|&i| pairs.plane[i]).collect();
-        (im, pl, Some(r.inliers))
-    } else {
-        (pairs.image.clone(), pairs.plane.clone(), None)
-    };
-    let closed = match args.method {
-        Method::Harker => homography::harker(&image, &plane),
-        Method::Dlt => homography::dlt(&image, &plane),
+    let mut options = HomographyOptions::default()
+        .method(match args.method {
+            Method::Harker => HomographyMethod::Harker,
+            Method::Dlt => HomographyMethod::Dlt,
+        })
+        .refine(match args.refine {
+            Refine::None => HomographyRefine::None,
+            Refine::Ml => HomographyRefine::Ml,
+        });
+    if args.robust {
+        options = options.robust(args.threshold, args.seed);
     }
-    .map_err(fail)?;
-    let method = match args.method {
-        Method::Harker => "harker",
-        Method::Dlt => "dlt",
-    };
-    let mut extra = serde_json::Map::new();
-    extra.insert("n".into(), json!(image.len()));
-    let (h, rms_px, refine) = match args.refine {
-        Refine::None => {
-            let rms = closed.rms_image_error(&image, &plane).ok_or_else(|| {
-                Failure::Compute(format!("{context}: a plane point maps to infinity"))
-            })?;
-            (closed, rms, "none")
-        }
-        Refine::Ml => {
-            let est = homography::refine_ml(&closed, &image, &plane, &MlConfig::default())
-                .map_err(fail)?;
-            if !est.converged {
-                return Err(Failure::Compute(format!(
-                    "{context}: ML refinement did not converge in {} iterations",
-                    est.iterations
-                )));
-            }
-            extra.insert("iterations".into(), json!(est.iterations));
-            if let Some(s) = est.sigma_px {
-                extra.insert("sigma_px".into(), json!(s));
-            }
-            (est.homography, est.rms_px, "ml")
-        }
-    };
-    let mut out = io::homography_json(&h, rms_px, method, refine);
-    if let Some(obj) = out.as_object_mut() {
-        obj.extend(extra);
-        if let Some(inl) = inliers {
-            obj.insert("inliers".into(), json!(inl));
-        }
-    }
+    let out = homography(
+        &pairs.image,
+        &pairs.plane,
+        &options,
+        &args.pairs.display().to_string(),
+    )?;
     io::write_json(&out, args.output.as_deref())?;
     Ok(())
 }

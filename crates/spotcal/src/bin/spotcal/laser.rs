@@ -3,8 +3,9 @@
 use std::path::PathBuf;
 
 use clap::{Subcommand, ValueEnum};
+use spotcal::commands::{LaserOptions, laser_calibrate};
 use spotcal::io;
-use spotcal::laser::{CalibrationConfig, LaserError, OutlierRule, calibrate};
+use spotcal::laser::OutlierRule;
 
 use super::Failure;
 
@@ -75,21 +76,16 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
                 .ok_or_else(|| Failure::Input("--outliers keep-best needs --keep N".into()))?,
         },
     };
-    let mut cfg = CalibrationConfig::default().outliers(rule);
+    let mut options = LaserOptions::default().outliers(rule);
     if let Some(s) = a.sigma {
-        cfg = cfg.sigma_px(s);
+        options = options.sigma_px(s);
     }
-    let context = a.samples.display().to_string();
-    let cal = calibrate(&camera, &samples, &cfg).map_err(|e| match e {
-        // Non-convergence would be a failed computation; everything the library reports
-        // here is about the data or the options.
-        LaserError::Geometry(spotcal::geometry::GeometryError::DidNotConverge { .. }) => {
-            Failure::Compute(format!("{context}: {e}"))
-        }
-        e => Failure::Input(format!("{context}: {e}")),
-    })?;
-    let out = io::laser_calibration_json(&cal);
-    io::ensure_finite(&out, "output")?;
+    let out = laser_calibrate(
+        &camera,
+        &samples,
+        &options,
+        &a.samples.display().to_string(),
+    )?;
     io::write_json(&out, a.output.as_deref())?;
     Ok(())
 }

@@ -54,6 +54,15 @@ pub(crate) enum Failure {
     Compute(String),
 }
 
+impl From<spotcal::commands::CommandError> for Failure {
+    fn from(e: spotcal::commands::CommandError) -> Self {
+        match e {
+            spotcal::commands::CommandError::Compute { message } => Failure::Compute(message),
+            e => Failure::Input(e.to_string()),
+        }
+    }
+}
+
 impl From<spotcal::io::IoError> for Failure {
     fn from(e: spotcal::io::IoError) -> Self {
         match e {
@@ -62,15 +71,6 @@ impl From<spotcal::io::IoError> for Failure {
             }
             _ => Failure::Input(e.to_string()),
         }
-    }
-}
-
-/// Map a geometry error: non-convergence is a failed computation, the rest bad input.
-pub(crate) fn geometry_failure(context: &str, e: spotcal::geometry::GeometryError) -> Failure {
-    use spotcal::geometry::GeometryError as G;
-    match e {
-        G::DidNotConverge { .. } => Failure::Compute(format!("{context}: {e}")),
-        _ => Failure::Input(format!("{context}: {e}")),
     }
 }
 

@@ -1,14 +1,11 @@
 //! `spotcal pdtpm ik | dk | calibrate` (contract: `../shared/cli-contract.md`).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::{Subcommand, ValueEnum};
-use serde_json::json;
+use spotcal::commands::{PdtpmOptions, pdtpm_calibrate, pdtpm_dk, pdtpm_ik};
 use spotcal::io;
-use spotcal::kinematics::calibration::{CalibrationConfig, Method, calibrate};
-use spotcal::kinematics::{
-    AssemblyMode, Geometry, KinematicsError, PlanarPose, direct, inverse, limits,
-};
+use spotcal::kinematics::calibration::Method;
 
 use super::Failure;
 
@@ -96,130 +93,40 @@ pub(crate) fn run(cmd: &Command) -> Result<(), Failure> {
 }
 
 /// A leg singularity as the file's leg index (`legs[i]`); the rest as is.
-fn describe(e: &KinematicsError) -> String {
-    match e {
-        KinematicsError::Singular { leg, sine } => format!(
-            "legs[{leg}]: the rail is parallel to its fixed edge (|sin| = {sine:.2e}): \
-             a leg singularity, no unique joint value"
-        ),
-        e => e.to_string(),
-    }
-}
-
-fn input(context: &str, e: &KinematicsError) -> Failure {
-    Failure::Input(format!("{context}: {}", describe(e)))
-}
-
 fn run_ik(a: &IkArgs) -> Result<(), Failure> {
     let g = io::read_geometry(&a.geometry)?;
-    let [pa, pb, phi] = a.pose;
-    // Finite is not enough: a = 1e308 overflows the joint values.
-    limits::check_pose(pa, pb, phi).map_err(|e| input("--pose", &e))?;
-    let pose = PlanarPose::new(pa, pb, phi).map_err(|e| Failure::Input(format!("--pose: {e}")))?;
-    let j = inverse(&g, &pose).map_err(|e| input("--pose", &e))?;
-    let m = spotcal::kinematics::singular::measures(&g, &pose)
-        .map_err(|e| input(&a.geometry.display().to_string(), &e))?;
-    let out = json!({
-        "readings": j.readings,
-        "q": j.q,
-        "s": j.s,
-        "singularity": {"legs": m.legs, "direct": m.direct},
-    });
+    let out = pdtpm_ik(&g, a.pose, &a.geometry.display().to_string())?;
     io::write_json(&out, None)?;
     Ok(())
 }
 
 fn run_dk(a: &DkArgs) -> Result<(), Failure> {
     let g = io::read_geometry(&a.geometry)?;
-    // Readings of 1e300 square to infinity in the orientation equation.
-    limits::check_joint_readings(&g, &a.readings).map_err(|e| input("--readings", &e))?;
-    let sols = direct(&g, &a.readings).map_err(|e| match e {
-        // In range but numerically lost: a computation that failed, not bad input.
-        KinematicsError::InaccurateSolution { .. } => {
-            Failure::Compute(format!("--readings: {}", describe(&e)))
-        }
-        e => input("--readings", &e),
-    })?;
-    let list: Vec<_> = sols
-        .iter()
-        .map(|s| {
-            let mode = match s.mode {
-                AssemblyMode::Plus => "plus",
-                AssemblyMode::Minus => "minus",
-                AssemblyMode::Singular => "singular",
-            };
-            json!({"a": s.pose.a, "b": s.pose.b, "phi": s.pose.phi, "mode": mode})
-        })
-        .collect();
-    io::write_json(&json!({ "solutions": list }), None)?;
-    Ok(())
-}
-
-/// Name the first measurement whose pose is at a leg singularity of `g` (the library
-/// names only the leg), or whose readings put a nut beyond [`limits::MAX_JOINT`].
-fn check_poses(
-    g: &Geometry,
-    path: &Path,
-    data: &[spotcal::kinematics::calibration::Measurement],
-) -> Result<(), Failure> {
-    for (k, m) in data.iter().enumerate() {
-        if let Err(e) = limits::check_joint_readings(g, &m.readings) {
-            return Err(input(&format!("{}: measurements[{k}]", path.display()), &e));
-        }
-        if let Err(e) = inverse(g, &m.pose) {
-            return Err(input(
-                &format!("{}: measurements[{k}].pose", path.display()),
-                &e,
-            ));
-        }
-    }
+    io::write_json(&pdtpm_dk(&g, a.readings)?, None)?;
     Ok(())
 }
 
 fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
     let nominal = io::read_geometry(&a.geometry)?;
     let data = io::read_measurements(&a.measurements)?;
-    check_poses(&nominal, &a.measurements, &data)?;
-    let mut cfg = CalibrationConfig::default().method(match a.method {
+    let mut options = PdtpmOptions::default().method(match a.method {
         MethodArg::Ik => Method::InverseKinematic,
         MethodArg::Implicit => Method::Implicit,
     });
     if let Some(s) = a.pose_std {
-        if s.iter().any(|v| !(*v >= 0.0 && *v <= limits::MAX_LENGTH)) {
-            return Err(Failure::Input(format!(
-                "--pose-std: {s:?}: invalid calibration config: each pose noise must be \
-                 from 0 to 1e5 (mm, mm, rad)"
-            )));
-        }
-        cfg = cfg.pose_std(s);
+        options = options.pose_std(s);
     }
     if let Some(s) = a.reading_std {
-        if !(s > 0.0 && s <= limits::MAX_READING) {
-            return Err(Failure::Input(format!(
-                "--reading-std: {s}: invalid calibration config: the reading noise must be \
-                 > 0 and <= 1e15 steps"
-            )));
-        }
-        cfg = cfg.reading_std(s);
+        options = options.reading_std(s);
     }
-    let context = a.measurements.display().to_string();
-    let cal = calibrate(&nominal, &data, &cfg).map_err(|e| match e {
-        KinematicsError::Geometry(spotcal::geometry::GeometryError::DidNotConverge { .. }) => {
-            Failure::Compute(format!("{context}: {e}"))
-        }
-        e => input(&context, &e),
-    })?;
-    if !cal.converged {
-        return Err(Failure::Compute(format!(
-            "{context}: the calibration did not converge in {} iterations \
-             (rms {:.3e} steps)",
-            cal.iterations, cal.rms_after.readings
-        )));
-    }
-    let out = io::kinematic_calibration_json(&cal);
-    io::ensure_finite(&out, "output")?;
+    let (out, geometry) = pdtpm_calibrate(
+        &nominal,
+        &data,
+        &options,
+        &a.measurements.display().to_string(),
+    )?;
     if let Some(p) = &a.output {
-        io::write_json(&io::geometry_json(&cal.geometry), Some(p))?;
+        io::write_json(&geometry, Some(p))?;
     }
     io::write_json(&out, None)?;
     Ok(())

@@ -3,14 +3,11 @@
 use std::path::PathBuf;
 
 use clap::{Subcommand, ValueEnum};
-use serde_json::json;
+use spotcal::commands::{PlanarOptions, planar_calibrate, planar_measure};
 use spotcal::io;
-use spotcal::planar::identify::{Handedness, IdentifyConfig};
-use spotcal::planar::{
-    Calibration, CalibrationConfig, CalibrationMethod, CalibrationView, PlanarError, PlanarPose,
-    PoseMeasurement, calibrate_views, measure, measure_joint,
-};
-use spotcal::spots::{Detector, DetectorConfig, Polarity, Spot};
+use spotcal::planar::identify::Handedness;
+use spotcal::planar::{CalibrationMethod, PlanarPose};
+use spotcal::spots::{Frame, Polarity};
 
 use super::Failure;
 
@@ -127,13 +124,11 @@ pub(crate) struct MeasureArgs {
     output: Option<PathBuf>,
 }
 
-fn detector(p: PolarityArg) -> Result<Detector, Failure> {
-    let polarity = match p {
+fn options(polarity: PolarityArg) -> PlanarOptions {
+    PlanarOptions::default().polarity(match polarity {
         PolarityArg::Bright => Polarity::Bright,
         PolarityArg::Dark => Polarity::Dark,
-    };
-    Detector::new(DetectorConfig::default().polarity(polarity))
-        .map_err(|e| Failure::Input(e.to_string()))
+    })
 }
 
 pub(crate) fn run(cmd: &Command) -> Result<(), Failure> {
@@ -163,95 +158,37 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
             ));
         }
     };
-    let det = detector(a.polarity)?;
-    let method = match a.method {
-        MethodArg::Contours => CalibrationMethod::Contours,
-        MethodArg::CentreMl => CalibrationMethod::CentreMl,
-        MethodArg::ClosedForm => CalibrationMethod::ClosedForm,
-    };
-    let handedness = match a.handedness {
-        HandednessArg::Image => Handedness::Image,
-        HandednessArg::Mirrored => Handedness::Mirrored,
-        HandednessArg::Any => Handedness::Any,
-    };
-    let mut identify = IdentifyConfig::default().handedness(handedness);
-    if let Some(t) = a.model_tolerance {
-        if !(t.is_finite() && t > 0.0) {
-            return Err(Failure::Input(format!(
-                "--model-tolerance: must be a positive number of pixels, got {t}"
-            )));
-        }
-        identify = identify.tolerance(t);
-    }
-    let mut cfg = CalibrationConfig::default()
-        .method(method)
-        .identify(identify);
-    let camera = a
-        .intrinsics
-        .as_ref()
-        .map(|p| io::read_intrinsics(p).map(|c| (p, c)))
-        .transpose()?;
-    let mut spots: Vec<Vec<Spot>> = Vec::with_capacity(images.len());
-    for (path, _) in &images {
-        let frame = io::read_frame(path)?;
-        if let Some((p, c)) = &camera {
-            same_size(c, &frame).map_err(|e| {
-                Failure::Input(format!(
-                    "--intrinsics {}: {e} ({})",
-                    p.display(),
-                    path.display()
-                ))
-            })?;
-        }
-        spots.push(
-            det.detect(&frame)
-                .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?,
-        );
-    }
-    if let Some((_, c)) = camera {
-        cfg = cfg.camera(c);
-    }
-    let views: Vec<CalibrationView<'_>> = spots
-        .iter()
-        .zip(&images)
-        .map(|(s, (_, pose))| CalibrationView {
-            spots: s,
-            pose: *pose,
+    let mut options = options(a.polarity)
+        .method(match a.method {
+            MethodArg::Contours => CalibrationMethod::Contours,
+            MethodArg::CentreMl => CalibrationMethod::CentreMl,
+            MethodArg::ClosedForm => CalibrationMethod::ClosedForm,
         })
+        .handedness(match a.handedness {
+            HandednessArg::Image => Handedness::Image,
+            HandednessArg::Mirrored => Handedness::Mirrored,
+            HandednessArg::Any => Handedness::Any,
+        });
+    if let Some(t) = a.model_tolerance {
+        options = options.model_tolerance(t);
+    }
+    if let Some(p) = &a.intrinsics {
+        options = options.camera(p.display().to_string(), io::read_intrinsics(p)?);
+    }
+    let frames: Vec<Frame> = images
+        .iter()
+        .map(|(p, _)| io::read_frame(p))
+        .collect::<Result<_, _>>()?;
+    let named: Vec<(String, &Frame, PlanarPose)> = images
+        .iter()
+        .zip(&frames)
+        .map(|((p, pose), f)| (p.display().to_string(), f, *pose))
         .collect();
-    let cal = calibrate_views(&views, &layout, &cfg).map_err(|e| {
-        // Which image: the single one, or the one the error names.
-        let (path, e) = match e {
-            PlanarError::InView { view, source } => {
-                (&images[view.min(images.len() - 1)].0, *source)
-            }
-            e => (&images[0].0, e),
-        };
-        match e {
-            // The contract's refusal: the line says `not identified:` first, then where.
-            PlanarError::Identification { reason } => {
-                Failure::Input(format!("not identified: {}: {reason}", path.display()))
-            }
-            e => Failure::Input(format!("{}: {e}", path.display())),
-        }
-    })?;
-    if !layout.symmetries().is_empty() {
+    let (out, symmetric) = planar_calibrate(&layout, &named, &options)?;
+    if symmetric {
         eprintln!(
             "spotcal: warning: the layout is symmetric; LED ids hold only up to its symmetry"
         );
-    }
-    let mut out = io::calibration_json(&cal);
-    if let Some(obj) = out.as_object_mut() {
-        obj.insert("image".into(), json!(images[0].0.display().to_string()));
-        obj.insert("spots".into(), json!(spots[0].len()));
-        if let Some(serde_json::Value::Array(views)) = obj.get_mut("views") {
-            for ((v, (path, _)), s) in views.iter_mut().zip(&images).zip(&spots) {
-                if let Some(v) = v.as_object_mut() {
-                    v.insert("image".into(), json!(path.display().to_string()));
-                    v.insert("spots".into(), json!(s.len()));
-                }
-            }
-        }
     }
     if let Some(p) = &a.output {
         io::write_json(&out, Some(p))?;
@@ -262,110 +199,26 @@ fn run_calibrate(a: &CalibrateArgs) -> Result<(), Failure> {
 
 fn run_measure(a: &MeasureArgs) -> Result<(), Failure> {
     let cal = io::read_calibration(&a.calibration)?;
-    let det = detector(a.polarity)?;
-    let detected: Vec<Result<Vec<Spot>, String>> = a
+    let frames: Vec<Result<Frame, String>> = a
         .images
         .iter()
-        .map(|path| {
-            io::read_frame(path)
-                .map_err(|e| e.to_string())
-                .and_then(|f| match &cal.camera {
-                    Some(c) => same_size(c, &f)
-                        .map(|()| f)
-                        .map_err(|e| format!("the calibration's camera: {e}")),
-                    None => Ok(f),
-                })
-                .and_then(|f| det.detect(&f).map_err(|e| e.to_string()))
-        })
+        .map(|p| io::read_frame(p).map_err(|e| e.to_string()))
         .collect();
-    // The spots' own centre uncertainties are used; 0.01 px where a spot has none.
-    let (results, refined): (Vec<Result<PoseMeasurement, String>>, Option<Calibration>) = if a.joint
-    {
-        let spots: Vec<&[Spot]> = detected
-            .iter()
-            .filter_map(|d| d.as_ref().ok().map(Vec::as_slice))
-            .collect();
-        let joint = measure_joint(&spots, &cal, 0.01)
-            .map_err(|e| Failure::Input(format!("--joint: {e}")))?;
-        let mut each = joint.poses.into_iter();
-        let results = detected
-            .iter()
-            .map(|d| match d {
-                Ok(_) => each
-                    .next()
-                    .unwrap_or_else(|| {
-                        Err(PlanarError::Degenerate {
-                            reason: "not measured".into(),
-                        })
-                    })
-                    .map_err(|e| e.to_string()),
-                Err(e) => Err(e.clone()),
-            })
-            .collect();
-        (results, Some(joint.calibration))
-    } else {
-        let results = detected
-            .iter()
-            .map(|d| {
-                d.as_ref()
-                    .map_err(Clone::clone)
-                    .and_then(|spots| measure(spots, &cal, 0.01).map_err(|e| e.to_string()))
-            })
-            .collect();
-        (results, None)
-    };
-    let mut poses = Vec::new();
-    let mut measured = 0;
-    let mut last_error = String::new();
-    for (path, result) in a.images.iter().zip(results) {
-        let name = path.display().to_string();
-        match result {
-            Ok(m) => {
-                measured += 1;
-                let sd = m.std();
-                poses.push(json!({
-                    "image": name, "a": m.pose.a, "b": m.pose.b, "phi": m.pose.phi,
-                    "leds": m.leds, "rms_mm": m.rms_mm,
-                    "std": {"a": sd[0], "b": sd[1], "phi": sd[2]},
-                }));
-            }
-            Err(e) => {
-                last_error = format!("{name}: {e}");
-                poses.push(json!({"image": name, "error": e}));
-            }
-        }
-    }
-    if measured == 0 {
-        return Err(Failure::Input(format!(
-            "no image could be measured ({last_error})"
-        )));
-    }
+    let named: Vec<(String, Result<&Frame, String>)> = a
+        .images
+        .iter()
+        .zip(&frames)
+        .map(|(p, f)| (p.display().to_string(), f.as_ref().map_err(Clone::clone)))
+        .collect();
+    let (poses, refined) = planar_measure(&cal, &named, &options(a.polarity).joint(a.joint))?;
     match &refined {
         Some(c) => {
             if let Some(p) = &a.output {
-                io::write_json(&io::calibration_json(c), Some(p))?;
+                io::write_json(c, Some(p))?;
             }
-            io::write_json(&json!({ "poses": poses }), None)?;
+            io::write_json(&poses, None)?;
         }
-        None => io::write_json(&json!({ "poses": poses }), a.output.as_deref())?,
+        None => io::write_json(&poses, a.output.as_deref())?,
     }
     Ok(())
-}
-
-/// The camera's image size, when it has one, is the frame's: intrinsics of another
-/// resolution (or another camera) would place every ray wrongly.
-fn same_size(
-    camera: &spotcal::geometry::camera::Camera,
-    frame: &spotcal::spots::Frame,
-) -> Result<(), String> {
-    match camera.image_size {
-        Some([w, h]) if (w as usize, h as usize) != (frame.width(), frame.height()) => {
-            Err(format!(
-                "intrinsics for a {w} x {h} image, the image is {} x {}",
-                frame.width(),
-                frame.height()
-            ))
-        }
-        _ => Ok(()),
-    }
 }
