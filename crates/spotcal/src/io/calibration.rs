@@ -14,7 +14,7 @@ use spotcal_planar::{Calibration, CalibrationMethod, PlanarPose};
 use super::intrinsics::IntrinsicsFile;
 use super::layout::LayoutFile;
 use super::matrix::{from_rows, rows};
-use super::{IoError, MAX_MM, bounded, check_covariance, field_err, read_json, to_value};
+use super::{IoError, MAX_MM, bounded, check_covariance, field_err, to_value};
 
 /// Largest magnitude of an entry of `ff_from_image` or of its covariance: the homography
 /// maps pixels to millimetres, entries of order 1e-3 to 1e3.
@@ -187,7 +187,12 @@ pub fn calibration_json(c: &Calibration) -> Value {
 
 /// Read a calibration file written by `spotcal planar calibrate`.
 pub fn read_calibration(path: &Path) -> Result<Calibration, IoError> {
-    let f: CalibrationFile = read_json(path)?;
+    parse_calibration(&super::read_text(path)?, path)
+}
+
+/// [`read_calibration`] on the file's text, already read (`path` names it in errors).
+pub fn parse_calibration(text: &str, path: &Path) -> Result<Calibration, IoError> {
+    let f: CalibrationFile = super::parse_json(text, path)?;
     f.into_calibration(path)
 }
 

@@ -10,7 +10,7 @@ use spotcal_camera::{CameraCalibration, Target};
 use spotcal_geometry::camera::Camera;
 
 use super::layout::LayoutFile;
-use super::{IoError, MAX_MM, bounded, field_err, read_json};
+use super::{IoError, MAX_MM, bounded, field_err};
 
 /// Largest number of rows or columns of a grid target.
 const MAX_GRID_SIDE: usize = 1000;
@@ -51,7 +51,12 @@ fn polarity(path: &Path, p: Option<&str>, default_dark: bool) -> Result<bool, Io
 /// Read a target file: a circle grid (`kind` `circle-grid` or `asymmetric-circle-grid`,
 /// dark by default) or a layout file (bright by default).
 pub fn read_target(path: &Path) -> Result<Target, IoError> {
-    let f: TargetFile = read_json(path)?;
+    parse_target(&super::read_text(path)?, path)
+}
+
+/// [`read_target`] on the file's text, already read (`path` names it in errors).
+pub fn parse_target(text: &str, path: &Path) -> Result<Target, IoError> {
+    let f: TargetFile = super::parse_json(text, path)?;
     match f {
         TargetFile::Grid {
             kind,

@@ -13,7 +13,7 @@ use spotcal_handeye::{
 };
 
 use super::rigid::RigidEntry;
-use super::{IoError, read_json, to_value};
+use super::{IoError, to_value};
 
 /// The poses file.
 #[derive(Serialize, Deserialize)]
@@ -61,7 +61,12 @@ impl PosesFile {
 /// {rotation, translation}}, ...]}` (mm). Rotations must be orthonormal to
 /// [`super::ROTATION_FILE_TOLERANCE`].
 pub fn read_handeye_poses(path: &Path) -> Result<Vec<HandEyePose>, IoError> {
-    let f: PosesFile = read_json(path)?;
+    parse_handeye_poses(&super::read_text(path)?, path)
+}
+
+/// [`read_handeye_poses`] on the file's text, already read (`path` names it in errors).
+pub fn parse_handeye_poses(text: &str, path: &Path) -> Result<Vec<HandEyePose>, IoError> {
+    let f: PosesFile = super::parse_json(text, path)?;
     f.to_poses(path)
 }
 

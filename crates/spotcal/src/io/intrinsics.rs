@@ -181,18 +181,22 @@ fn any_key<'a>(v: &'a Value, keys: &[&str]) -> Option<&'a Value> {
 /// `Distortion_Coefficients`, `image_width`, `image_height`), or ROS `camera_info` YAML
 /// (`distortion_model: plumb_bob`).
 pub fn read_intrinsics(path: &Path) -> Result<Camera, IoError> {
+    parse_intrinsics(&read_text(path)?, path)
+}
+
+/// [`read_intrinsics`] on the file's text, already read (`path` names it in errors).
+pub fn parse_intrinsics(text: &str, path: &Path) -> Result<Camera, IoError> {
     // One reader for every dialect: the file is taken as a generic tree and searched for
     // each dialect's keys, so spotcal's JSON is not deserialized into `IntrinsicsFile`
     // here (that would give its own, different, messages and limits).
-    let text = read_text(path)?;
-    let doc: Value = match serde_json::from_str::<Value>(&text) {
+    let doc: Value = match serde_json::from_str::<Value>(text) {
         Ok(v) => v,
         Err(_) => {
             // OpenCV writes a non-standard "%YAML:1.0" directive: drop it.
             let body = if text.starts_with("%YAML:") {
                 text.split_once('\n').map_or("", |(_, rest)| rest)
             } else {
-                &text
+                text
             };
             refuse_yaml_aliases(path, body)?;
             let docs = yaml_rust2::YamlLoader::load_from_str(body).map_err(|e| IoError::Parse {

@@ -10,7 +10,7 @@ use spotcal_geometry::rotation::EulerZyx;
 use spotcal_laser::{LaserCalibration, LaserParams, OriginAxis, Sample, Start};
 
 use super::rigid::RigidEntry;
-use super::{IoError, MAX_PX, bounded, read_json, to_value};
+use super::{IoError, MAX_PX, bounded, to_value};
 
 /// The samples file.
 #[derive(Serialize, Deserialize)]
@@ -56,7 +56,12 @@ impl SamplesFile {
 
 /// Read `{"samples": [{"base_from_ee": {rotation, translation}, "pixel": [u, v]}, ...]}`.
 pub fn read_laser_samples(path: &Path) -> Result<Vec<Sample>, IoError> {
-    let f: SamplesFile = read_json(path)?;
+    parse_laser_samples(&super::read_text(path)?, path)
+}
+
+/// [`read_laser_samples`] on the file's text, already read (`path` names it in errors).
+pub fn parse_laser_samples(text: &str, path: &Path) -> Result<Vec<Sample>, IoError> {
+    let f: SamplesFile = super::parse_json(text, path)?;
     f.to_samples(path)
 }
 

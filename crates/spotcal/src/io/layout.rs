@@ -8,7 +8,7 @@ use serde_json::Value;
 use spotcal_geometry::nalgebra::Point2;
 use spotcal_planar::{Led, LedLayout};
 
-use super::{IoError, MAX_MM, bounded, field_err, read_json, to_value};
+use super::{IoError, MAX_MM, bounded, field_err, to_value};
 
 /// The layout file, also embedded in the calibration file.
 #[derive(Serialize, Deserialize)]
@@ -71,7 +71,12 @@ impl LayoutFile {
 
 /// Read an LED layout file `{"radius": r, "leds": [{"id", "x", "y"}, ...]}`.
 pub fn read_layout(path: &Path) -> Result<LedLayout, IoError> {
-    let f: LayoutFile = read_json(path)?;
+    parse_layout(&super::read_text(path)?, path)
+}
+
+/// [`read_layout`] on the file's text, already read (`path` names it in errors).
+pub fn parse_layout(text: &str, path: &Path) -> Result<LedLayout, IoError> {
+    let f: LayoutFile = super::parse_json(text, path)?;
     f.into_layout(path, "")
 }
 

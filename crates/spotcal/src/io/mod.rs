@@ -51,28 +51,32 @@ mod pretty;
 mod rigid;
 mod spots;
 
-pub use calibration::{calibration_json, read_calibration};
+pub use calibration::{calibration_json, parse_calibration, read_calibration};
 pub use calibration_images::{
     CalibrationImage, MAX_CALIBRATION_IMAGES, calibration_images_json, read_calibration_images,
 };
-pub use camera::{camera_calibration_json, opencv_yaml, read_target, ros_yaml};
+pub use camera::{camera_calibration_json, opencv_yaml, parse_target, read_target, ros_yaml};
 pub use camera_plot::camera_calibration_svg;
-pub use handeye::{eye_in_hand_json, handeye_json, handeye_poses_json, read_handeye_poses};
+pub use handeye::{
+    eye_in_hand_json, handeye_json, handeye_poses_json, parse_handeye_poses, read_handeye_poses,
+};
 pub use handeye_images::{
     MAX_ROBOT_POSES, handeye_images_json, read_plan, read_robot_poses, robot_poses_json,
     setup_name, transform_names,
 };
 pub use homography::homography_json;
 pub use image::read_frame;
-pub use intrinsics::{intrinsics_json, read_intrinsics};
+pub use intrinsics::{intrinsics_json, parse_intrinsics, read_intrinsics};
 pub use laser::{
-    laser_calibration_json, laser_params_json, laser_samples_json, read_laser_samples,
+    laser_calibration_json, laser_params_json, laser_samples_json, parse_laser_samples,
+    read_laser_samples,
 };
-pub use layout::{layout_json, read_layout};
+pub use layout::{layout_json, parse_layout, read_layout};
 pub use matrix::matrix3_json;
 pub use pairs::{Pairs, pairs_json, read_pairs};
 pub use pdtpm::{
-    geometry_json, kinematic_calibration_json, measurements_json, read_geometry, read_measurements,
+    geometry_json, kinematic_calibration_json, measurements_json, parse_geometry,
+    parse_measurements, read_geometry, read_measurements,
 };
 pub use pretty::to_pretty_string;
 pub use rigid::{ROTATION_FILE_TOLERANCE, rigid_json};
@@ -197,8 +201,12 @@ fn read_text(path: &Path) -> Result<String, IoError> {
 /// Read a JSON file into its serde type (readers ignore fields they do not know: the
 /// contract lets writers add fields).
 fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, IoError> {
-    let text = read_text(path)?;
-    serde_json::from_str(&text).map_err(|e| IoError::Parse {
+    parse_json(&read_text(path)?, path)
+}
+
+/// [`read_json`] on text already read; `path` names it in errors.
+fn parse_json<T: for<'de> Deserialize<'de>>(text: &str, path: &Path) -> Result<T, IoError> {
+    serde_json::from_str(text).map_err(|e| IoError::Parse {
         path: path.to_owned(),
         message: e.to_string(),
     })

@@ -11,7 +11,7 @@ use spotcal_kinematics::calibration::{KinematicCalibration, Measurement, Method,
 use spotcal_kinematics::{Geometry, KinematicsError, Leg, Line2, PlanarPose, limits};
 
 use super::matrix::{from_rows, rows};
-use super::{IoError, field_err, read_json, to_value};
+use super::{IoError, field_err, to_value};
 
 /// The geometry file (also the `geometry` of the calibration report).
 #[derive(Serialize, Deserialize)]
@@ -123,7 +123,12 @@ impl GeometryFile {
 /// [`spotcal_kinematics::limits`] (`|point|, |offset| <= 1e5` mm, `1e-9 <= |scale| <=
 /// 1e3` mm per step).
 pub fn read_geometry(path: &Path) -> Result<Geometry, IoError> {
-    let f: GeometryFile = read_json(path)?;
+    parse_geometry(&super::read_text(path)?, path)
+}
+
+/// [`read_geometry`] on the file's text, already read (`path` names it in errors).
+pub fn parse_geometry(text: &str, path: &Path) -> Result<Geometry, IoError> {
+    let f: GeometryFile = super::parse_json(text, path)?;
     f.to_geometry(path)
 }
 
@@ -231,7 +236,12 @@ impl MeasurementEntry {
 /// [`spotcal_kinematics::limits`] (`|a|, |b| <= 1e5` mm, `|phi| <= 1e3` rad, `|reading|
 /// <= 1e15` steps).
 pub fn read_measurements(path: &Path) -> Result<Vec<Measurement>, IoError> {
-    let f: MeasurementsFile = read_json(path)?;
+    parse_measurements(&super::read_text(path)?, path)
+}
+
+/// [`read_measurements`] on the file's text, already read (`path` names it in errors).
+pub fn parse_measurements(text: &str, path: &Path) -> Result<Vec<Measurement>, IoError> {
+    let f: MeasurementsFile = super::parse_json(text, path)?;
     f.measurements
         .iter()
         .enumerate()
