@@ -36,7 +36,7 @@ def cli(*args: str) -> Any:
     return json.loads(out.stdout)
 
 
-def cli_error(*args: str) -> subprocess.CompletedProcess:
+def cli_error(*args: str) -> "subprocess.CompletedProcess[str]":
     """Run `spotcal ARGS`, which must fail."""
     out = subprocess.run([str(SPOTCAL), *args], capture_output=True, text=True)
     assert out.returncode != 0
@@ -48,7 +48,8 @@ def tools(*args: str) -> None:
 
 
 def load(p: Path) -> Dict[str, Any]:
-    return json.loads(p.read_text())
+    v: Dict[str, Any] = json.loads(p.read_text())
+    return v
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Dict
 
 import numpy as np
 import pytest
@@ -21,10 +21,11 @@ def close(a: Any, b: Any, rel: float = 1e-9) -> bool:
     if isinstance(a, list) and isinstance(b, list):
         return len(a) == len(b) and all(close(x, y, rel) for x, y in zip(a, b))
     if isinstance(a, bool) or isinstance(b, bool):
-        return a == b
+        return bool(a is b)
     if isinstance(a, (int, float)) and isinstance(b, (int, float)):
         return math.isclose(a, b, rel_tol=rel, abs_tol=1e-300)
-    return bool(a == b)
+    same: bool = a == b
+    return same
 
 
 def test_homography_matches_the_cli() -> None:
@@ -72,11 +73,12 @@ def test_planar_accepts_arrays_as_well_as_paths(data: Path) -> None:
     assert close(a, b, rel=0.0)
 
 
-def _png(path: Path) -> np.ndarray:
+def _png(path: Path) -> "np.ndarray[Any, Any]":
     """A grayscale PNG as an array (Pillow, a test dependency)."""
     from PIL import Image
 
-    return np.asarray(Image.open(path))
+    a: "np.ndarray[Any, Any]" = np.asarray(Image.open(path))
+    return a
 
 
 def test_laser_matches_the_cli(data: Path) -> None:
@@ -88,16 +90,17 @@ def test_laser_matches_the_cli(data: Path) -> None:
     assert got.base_from_camera.shape == (4, 4)
 
 
-def _handeye_poses() -> dict:
+def _handeye_poses() -> Dict[str, Any]:
     rng = np.random.default_rng(17)
 
-    def rot(w: np.ndarray) -> np.ndarray:
+    def rot(w: "np.ndarray[Any, Any]") -> "np.ndarray[Any, Any]":
         t = np.linalg.norm(w)
         k = w / t
         kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-        return np.eye(3) + math.sin(t) * kx + (1 - math.cos(t)) * kx @ kx
+        r: "np.ndarray[Any, Any]" = np.eye(3) + math.sin(t) * kx + (1 - math.cos(t)) * kx @ kx
+        return r
 
-    def iso(w: Any, t: Any) -> np.ndarray:
+    def iso(w: Any, t: Any) -> "np.ndarray[Any, Any]":
         m = np.eye(4)
         m[:3, :3] = rot(np.asarray(w, float))
         m[:3, 3] = t
@@ -105,11 +108,13 @@ def _handeye_poses() -> dict:
 
     y = iso([0.3, -2.0, 0.5], [100.0, -50.0, 800.0])
     x = iso([0.1, -0.3, 0.7], [50.0, -20.0, 70.0])
+    def entry(m: "np.ndarray[Any, Any]") -> Dict[str, Any]:
+        return {"rotation": m[:3, :3].tolist(), "translation": m[:3, 3].tolist()}
+
     poses = []
     for _ in range(8):
         a = iso(rng.uniform(-0.6, 0.6, 3), rng.uniform(-200, 200, 3))
         b = y @ a @ x @ iso(rng.normal(0, 1e-3, 3), rng.normal(0, 0.3, 3))
-        entry = lambda m: {"rotation": m[:3, :3].tolist(), "translation": m[:3, 3].tolist()}
         poses.append({"base_from_ee": entry(a), "camera_from_target": entry(b)})
     return {"poses": poses}
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -62,7 +63,7 @@ def test_layouts_and_byte_orders_give_the_same_spots(data: Path) -> None:
         np.zeros((4, 4), dtype=np.int16),
     ],
 )
-def test_bad_images_raise(bad: np.ndarray) -> None:
+def test_bad_images_raise(bad: "np.ndarray[Any, Any]") -> None:
     with pytest.raises(spotcal.InputError):
         spotcal.detect_spots(bad)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import pytest
@@ -49,7 +50,7 @@ def test_degenerate_handeye_is_an_input_error() -> None:
         lambda: spotcal.planar.calibrate(["/no/such/image.png"], {}, (0, 0, 0)),
     ],
 )
-def test_bad_input_raises_a_spotcal_error(call) -> None:  # type: ignore[no-untyped-def]
+def test_bad_input_raises_a_spotcal_error(call: Callable[[], object]) -> None:
     with pytest.raises(spotcal.SpotcalError):
         call()
 
@@ -60,7 +61,7 @@ def test_results_are_frozen_and_print() -> None:
         np.array([[0, 0], [10, 0], [10, 10], [0, 10], [5, 4]], float),
     )
     with pytest.raises(AttributeError):
-        h.rms_px = 0.0  # type: ignore[misc]
+        h.rms_px = 0.0
     with pytest.raises(AttributeError):
         h.no_such_field
     d = h.to_dict()

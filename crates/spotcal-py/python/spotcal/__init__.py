@@ -19,7 +19,7 @@ failed (exit status 1).
 from __future__ import annotations
 
 import json
-from typing import Any, List, Optional
+from typing import Any, List, Optional, Union
 
 import numpy as np
 
@@ -64,7 +64,7 @@ def detect_spots(
     polarity: str = "bright",
     min_area: Optional[int] = None,
     max_area: Optional[int] = None,
-    threshold: str = "auto",
+    threshold: Union[str, float] = "auto",
     contours: bool = False,
 ) -> List[Spot]:
     """Detect the spots of one image, as ``spotcal detect`` does.

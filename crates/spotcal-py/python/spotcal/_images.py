@@ -11,7 +11,7 @@ import numpy as np
 from ._spotcal import InputError
 
 
-def as_image(image: Any, name: str = "image") -> np.ndarray:
+def as_image(image: Any, name: str = "image") -> "np.ndarray[Any, Any]":
     """A (H, W) native-endian uint8 or uint16 array.
 
     (H, W, 1) arrays are squeezed; big-endian 16-bit arrays (ROS ``mono16`` with
@@ -30,7 +30,7 @@ def as_image(image: Any, name: str = "image") -> np.ndarray:
     return a
 
 
-ImageLike = Union[np.ndarray, str, "os.PathLike[str]"]
+ImageLike = Union["np.ndarray[Any, Any]", str, "os.PathLike[str]"]
 
 
 def as_images(images: Any) -> List[Any]:

@@ -13,7 +13,7 @@ def _is_rigid(v: Any) -> bool:
     return isinstance(v, dict) and "rotation" in v and "translation" in v
 
 
-def rigid_to_matrix(v: Dict[str, Any]) -> np.ndarray:
+def rigid_to_matrix(v: Dict[str, Any]) -> "np.ndarray[Any, Any]":
     """A ``{"rotation": [[3x3]], "translation": [3]}`` transform as a 4x4 array."""
     m = np.eye(4)
     m[:3, :3] = np.asarray(v["rotation"], dtype=float)

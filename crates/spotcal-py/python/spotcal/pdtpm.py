@@ -31,7 +31,8 @@ class KinematicCalibration(Result):
 
     @property
     def geometry(self) -> Dict[str, Any]:
-        return json.loads(json.dumps(object.__getattribute__(self, "_geometry")))
+        g: Dict[str, Any] = json.loads(json.dumps(object.__getattribute__(self, "_geometry")))
+        return g
 
 
 def ik(geometry: Dict[str, Any], pose: Sequence[float]) -> IkResult:
