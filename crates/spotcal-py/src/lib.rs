@@ -114,9 +114,7 @@ macro_rules! detect_fn {
                 }
             };
             let spots = py
-                .detach(|| {
-                    FrameView::new(data, w, h).and_then(|v| detector.detect_view(&v))
-                })
+                .detach(|| FrameView::new(data, w, h).and_then(|v| detector.detect_view(&v)))
                 .map_err(input_err)?;
             let list: Vec<Value> = spots.iter().map(|s| io::spot_json(s, contours)).collect();
             text(&Value::Array(list))
@@ -199,12 +197,20 @@ fn homography(
         .method(match method {
             "harker" => commands::HomographyMethod::Harker,
             "dlt" => commands::HomographyMethod::Dlt,
-            m => return Err(input_err(format!("method: expected \"harker\" or \"dlt\", got {m:?}"))),
+            m => {
+                return Err(input_err(format!(
+                    "method: expected \"harker\" or \"dlt\", got {m:?}"
+                )));
+            }
         })
         .refine(match refine {
             "ml" => commands::HomographyRefine::Ml,
             "none" => commands::HomographyRefine::None,
-            r => return Err(input_err(format!("refine: expected \"ml\" or \"none\", got {r:?}"))),
+            r => {
+                return Err(input_err(format!(
+                    "refine: expected \"ml\" or \"none\", got {r:?}"
+                )));
+            }
         });
     let out = py
         .detach(|| commands::homography(&image, &plane, &options, "points"))

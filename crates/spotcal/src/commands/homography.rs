@@ -31,7 +31,7 @@ pub enum HomographyRefine {
     Ml,
 }
 
-/// Options of [`homography`]; defaults as `spotcal homography`.
+/// Options of [`homography()`]; defaults as `spotcal homography`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[non_exhaustive]
 pub struct HomographyOptions {
