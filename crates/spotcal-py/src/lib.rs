@@ -342,15 +342,7 @@ fn handeye_calibrate(
 ) -> PyResult<String> {
     let poses = io::parse_handeye_poses(poses, Path::new("poses")).map_err(input_err)?;
     let mut options = commands::HandEyeOptions::default()
-        .setup(match setup {
-            "eye-to-hand" => spotcal::handeye_images::Setup::EyeToHand,
-            "eye-in-hand" => spotcal::handeye_images::Setup::EyeInHand,
-            s => {
-                return Err(input_err(format!(
-                    "setup: expected \"eye-to-hand\" or \"eye-in-hand\", got {s:?}"
-                )));
-            }
-        })
+        .setup(self::setup(setup)?)
         .residual_frame(match residual_frame {
             "target" => spotcal::handeye::ResidualFrame::Target,
             "camera" => spotcal::handeye::ResidualFrame::Camera,
@@ -365,6 +357,71 @@ fn handeye_calibrate(
     }
     let out = py
         .detach(|| commands::handeye_poses(&poses, &options, "poses"))
+        .map_err(raise)?;
+    text(&out)
+}
+
+fn setup(s: &str) -> PyResult<spotcal::handeye_images::Setup> {
+    match s {
+        "eye-to-hand" => Ok(spotcal::handeye_images::Setup::EyeToHand),
+        "eye-in-hand" => Ok(spotcal::handeye_images::Setup::EyeInHand),
+        s => Err(input_err(format!(
+            "setup: expected \"eye-to-hand\" or \"eye-in-hand\", got {s:?}"
+        ))),
+    }
+}
+
+/// `spotcal handeye --target --intrinsics --robot-poses IMAGE...`: `robot_poses` is the
+/// robot poses file's JSON with one entry per image, in order.
+#[pyfunction]
+#[pyo3(signature = (target, intrinsics, images, robot_poses, setup))]
+fn handeye_images(
+    py: Python<'_>,
+    target: &str,
+    intrinsics: &str,
+    images: &Bound<'_, PyAny>,
+    robot_poses: &str,
+    setup: &str,
+) -> PyResult<String> {
+    let target = io::parse_target(target, Path::new("target")).map_err(input_err)?;
+    let camera = io::parse_intrinsics(intrinsics, Path::new("intrinsics")).map_err(input_err)?;
+    let robot = io::parse_robot_poses(robot_poses, Path::new("base_from_ee")).map_err(input_err)?;
+    let setup = self::setup(setup)?;
+    let frames = frames(images)?;
+    if frames.len() != robot.len() {
+        return Err(input_err(format!(
+            "base_from_ee: {} poses for {} images",
+            robot.len(),
+            frames.len()
+        )));
+    }
+    let named: Vec<_> = frames
+        .iter()
+        .zip(&robot)
+        .map(|((n, f), (_, p))| (n.clone(), f, *p))
+        .collect();
+    let out = py
+        .detach(|| commands::handeye_images(setup, &camera, &target, &named, "base_from_ee"))
+        .map_err(raise)?;
+    text(&out)
+}
+
+/// `spotcal handeye --plan FILE --target --intrinsics`.
+#[pyfunction]
+#[pyo3(signature = (target, intrinsics, plan, setup))]
+fn handeye_plan(
+    py: Python<'_>,
+    target: &str,
+    intrinsics: &str,
+    plan: &str,
+    setup: &str,
+) -> PyResult<String> {
+    let target = io::parse_target(target, Path::new("target")).map_err(input_err)?;
+    let camera = io::parse_intrinsics(intrinsics, Path::new("intrinsics")).map_err(input_err)?;
+    let setup = self::setup(setup)?;
+    let plan = io::parse_plan(plan, Path::new("plan"), setup).map_err(input_err)?;
+    let out = py
+        .detach(|| commands::handeye_plan(setup, &camera, &target, &plan, "plan"))
         .map_err(raise)?;
     text(&out)
 }
@@ -471,6 +528,8 @@ fn _spotcal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(planar_measure, m)?)?;
     m.add_function(wrap_pyfunction!(laser_calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(handeye_calibrate, m)?)?;
+    m.add_function(wrap_pyfunction!(handeye_images, m)?)?;
+    m.add_function(wrap_pyfunction!(handeye_plan, m)?)?;
     m.add_function(wrap_pyfunction!(pdtpm_ik, m)?)?;
     m.add_function(wrap_pyfunction!(pdtpm_dk, m)?)?;
     m.add_function(wrap_pyfunction!(pdtpm_calibrate, m)?)?;

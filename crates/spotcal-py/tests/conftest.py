@@ -63,6 +63,7 @@ def data(tmp_path_factory: pytest.TempPathFactory) -> Path:
     tools("laser-samples", "--out", str(d / "laser"))
     tools("pdtpm-measurements", "--poses", "40", "--out", str(d / "pdtpm"))
     tools("camera-renders", "--views", "4", "--out", str(d / "camera"))
+    tools("handeye-renders", "--views", "6", "--out", str(d / "handeye"))
     return d
 
 

@@ -155,3 +155,34 @@ def test_camera_matches_the_cli(data: Path) -> None:
     got = spotcal.camera.calibrate(load(d / "target.json"), ims, model="k1k2")
     want = cli("camera", "calibrate", "--target", str(d / "target.json"), "--model", "k1k2", *ims)
     assert close(got.to_dict(), want)
+
+
+def test_handeye_from_images_and_plan_match_the_cli(data: Path, tmp_path: Path) -> None:
+    d = data / "handeye"
+    ims = images(d, "view-*.png")
+    robot = {p["image"]: p["base_from_ee"] for p in load(d / "robot_poses.json")["poses"]}
+    poses = [spotcal.rigid_to_matrix(robot[Path(i).name]) for i in ims]
+    got = spotcal.handeye.calibrate_images(load(d / "target.json"), load(d / "intrinsics.json"),
+                                           ims, poses, setup="eye-in-hand")
+    want = cli("handeye", "--setup", "eye-in-hand", "--target", str(d / "target.json"),
+               "--intrinsics", str(d / "intrinsics.json"), "--robot-poses",
+               str(d / "robot_poses.json"), *ims)
+    # The CLI names the robot poses file in errors, Python the argument: the output is
+    # the same.
+    assert close(got.to_dict(), want, rel=1e-9)
+    truth = load(d / "truth.json")
+    err = np.linalg.inv(spotcal.rigid_to_matrix(truth["ee_from_camera"])) @ got.ee_from_camera
+    assert np.linalg.norm(err[:3, 3]) < 0.05
+    assert all(v["used"] for v in got.views)
+
+    plan = {"poses": [{"base_from_ee": robot[Path(i).name]} for i in ims],
+            "ee_from_camera": truth["ee_from_camera"],
+            "base_from_target": truth["base_from_target"], "pixel_sigma": 0.02}
+    f = tmp_path / "plan.json"
+    f.write_text(json.dumps(plan))
+    p = spotcal.handeye.plan(load(d / "target.json"), load(d / "intrinsics.json"), plan,
+                             setup="eye-in-hand")
+    assert close(p.to_dict(), cli("handeye", "--setup", "eye-in-hand", "--plan", str(f),
+                                  "--target", str(d / "target.json"),
+                                  "--intrinsics", str(d / "intrinsics.json")))
+    assert p.visible == [45] * 6

@@ -16,7 +16,7 @@ mod planar;
 
 pub use camera::{CameraOptions, camera_calibrate};
 pub use detect::{detect_image_json, parse_threshold};
-pub use handeye::{HandEyeOptions, handeye_poses};
+pub use handeye::{HandEyeOptions, handeye_images, handeye_plan, handeye_poses};
 pub use homography::{HomographyMethod, HomographyOptions, HomographyRefine, homography};
 pub use laser::{LaserOptions, laser_calibrate};
 pub use pdtpm::{PdtpmOptions, pdtpm_calibrate, pdtpm_dk, pdtpm_ik};

@@ -10,7 +10,7 @@ use serde_json::{Value, json};
 use spotcal_geometry::nalgebra::{Isometry3, SMatrix};
 
 use super::rigid::RigidEntry;
-use super::{IoError, bounded, field_err, read_json, rigid_json};
+use super::{IoError, bounded, field_err, rigid_json};
 use crate::handeye_images::{ImagesCalibration, Plan, Setup};
 
 /// Most robot poses a file may list.
@@ -31,7 +31,15 @@ struct RobotPoseEntry {
 /// ...]}`: per image file name, the robot's pose. At most [`MAX_ROBOT_POSES`]; a name
 /// listed twice is refused.
 pub fn read_robot_poses(path: &Path) -> Result<Vec<(String, Isometry3<f64>)>, IoError> {
-    let f: RobotPosesFile = read_json(path)?;
+    parse_robot_poses(&super::read_text(path)?, path)
+}
+
+/// [`read_robot_poses`] on the file's text, already read (`path` names it in errors).
+pub fn parse_robot_poses(
+    text: &str,
+    path: &Path,
+) -> Result<Vec<(String, Isometry3<f64>)>, IoError> {
+    let f: RobotPosesFile = super::parse_json(text, path)?;
     if f.poses.len() > MAX_ROBOT_POSES {
         return Err(field_err(
             path,
@@ -197,7 +205,12 @@ struct PlanPose {
 /// (`ee_from_camera` and `base_from_target` eye-in-hand, `camera_from_base` and
 /// `ee_from_target` eye-to-hand). At most [`MAX_ROBOT_POSES`] poses.
 pub fn read_plan(path: &Path, setup: Setup) -> Result<Plan, IoError> {
-    let f: PlanFile = read_json(path)?;
+    parse_plan(&super::read_text(path)?, path, setup)
+}
+
+/// [`read_plan`] on the file's text, already read (`path` names it in errors).
+pub fn parse_plan(text: &str, path: &Path, setup: Setup) -> Result<Plan, IoError> {
+    let f: PlanFile = super::parse_json(text, path)?;
     if f.poses.len() > MAX_ROBOT_POSES {
         return Err(field_err(
             path,

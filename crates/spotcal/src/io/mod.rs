@@ -61,8 +61,8 @@ pub use handeye::{
     eye_in_hand_json, handeye_json, handeye_poses_json, parse_handeye_poses, read_handeye_poses,
 };
 pub use handeye_images::{
-    MAX_ROBOT_POSES, handeye_images_json, read_plan, read_robot_poses, robot_poses_json,
-    setup_name, transform_names,
+    MAX_ROBOT_POSES, handeye_images_json, parse_plan, parse_robot_poses, read_plan,
+    read_robot_poses, robot_poses_json, setup_name, transform_names,
 };
 pub use homography::homography_json;
 pub use image::read_frame;

@@ -5,12 +5,10 @@
 use std::path::PathBuf;
 
 use clap::ValueEnum;
-use serde_json::json;
-use spotcal::commands::{HandEyeOptions, handeye_poses};
-use spotcal::handeye::{HandEyeConfig, HandEyeError, ResidualFrame};
-use spotcal::handeye_images::{ImageView, ImagesConfig, Setup, calibrate_from_images, predict};
+use spotcal::commands::{HandEyeOptions, handeye_images, handeye_plan, handeye_poses};
+use spotcal::handeye::ResidualFrame;
+use spotcal::handeye_images::Setup;
 use spotcal::io;
-use spotcal::spots::{Detector, DetectorConfig, Polarity};
 
 use super::Failure;
 
@@ -132,16 +130,6 @@ pub(crate) fn run(a: &Args) -> Result<(), Failure> {
     Ok(())
 }
 
-/// A hand-eye failure: not converging is a computation's failure, the rest the data's.
-fn handeye_failure(context: &str, e: HandEyeError) -> Failure {
-    match e {
-        HandEyeError::Geometry(spotcal::geometry::GeometryError::DidNotConverge { .. }) => {
-            Failure::Compute(format!("{context}: {e}"))
-        }
-        e => Failure::Input(format!("{context}: {e}")),
-    }
-}
-
 fn run_images(
     a: &Args,
     setup: Setup,
@@ -155,16 +143,7 @@ fn run_images(
     if a.images.is_empty() {
         return Err(Failure::Input("no images given".into()));
     }
-    let polarity = if target.dark {
-        Polarity::Dark
-    } else {
-        Polarity::Bright
-    };
-    let det = Detector::new(DetectorConfig::default().polarity(polarity))
-        .map_err(|e| Failure::Input(e.to_string()))?;
-    let mut spots = Vec::with_capacity(a.images.len());
-    let mut poses = Vec::with_capacity(a.images.len());
-    let mut names = Vec::with_capacity(a.images.len());
+    let mut frames = Vec::with_capacity(a.images.len());
     for path in &a.images {
         let name = path
             .file_name()
@@ -185,43 +164,16 @@ fn run_images(
                     robot_path.display()
                 ))
             })?;
-        let frame = io::read_frame(path)?;
-        if let Some([w, h]) = camera.image_size
-            && [frame.width(), frame.height()] != [w as usize, h as usize]
-        {
-            return Err(Failure::Input(format!(
-                "{}: {} x {} px, the intrinsics are for {w} x {h}",
-                path.display(),
-                frame.width(),
-                frame.height()
-            )));
-        }
-        spots.push(
-            det.detect(&frame)
-                .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?,
-        );
-        poses.push(pose);
-        names.push(path.display().to_string());
+        frames.push((path.display().to_string(), io::read_frame(path)?, pose));
     }
-    let images: Vec<ImageView<'_>> = spots
-        .iter()
-        .zip(&poses)
-        .map(|(s, p)| ImageView {
-            spots: s,
-            base_from_ee: *p,
-        })
-        .collect();
-    let cal = calibrate_from_images(setup, &camera, &target, &images, &ImagesConfig::default())
-        .map_err(|e| handeye_failure(&robot_path.display().to_string(), e))?;
-    if !cal.converged {
-        return Err(Failure::Compute(format!(
-            "{}: the refinement on the pixels did not converge in {} iterations",
-            robot_path.display(),
-            cal.iterations
-        )));
-    }
-    let out = io::handeye_images_json(&cal, &names);
-    io::ensure_finite(&out, "output")?;
+    let images: Vec<_> = frames.iter().map(|(n, f, p)| (n.clone(), f, *p)).collect();
+    let out = handeye_images(
+        setup,
+        &camera,
+        &target,
+        &images,
+        &robot_path.display().to_string(),
+    )?;
     io::write_json(&out, a.output.as_deref())?;
     Ok(())
 }
@@ -236,27 +188,13 @@ fn run_plan(
     let target = io::read_target(target_path)?;
     let camera = io::read_intrinsics(intrinsics_path)?;
     let plan = io::read_plan(plan_path, setup)?;
-    let p = predict(setup, &camera, &target, &plan, &HandEyeConfig::default())
-        .map_err(|e| handeye_failure(&plan_path.display().to_string(), e))?;
-    let (first, second) = io::transform_names(setup);
-    let s = p.std();
-    let mut std = serde_json::Map::new();
-    std.insert(
-        first.into(),
-        json!({"rotation_rad": s[0], "translation": s[1]}),
-    );
-    std.insert(
-        second.into(),
-        json!({"rotation_rad": s[2], "translation": s[3]}),
-    );
-    let out = json!({
-        "setup": io::setup_name(setup),
-        "pixel_sigma": plan.pixel_sigma,
-        "predicted_std": std,
-        "visible": p.visible,
-        "warnings": p.warnings,
-    });
-    io::ensure_finite(&out, "output")?;
+    let out = handeye_plan(
+        setup,
+        &camera,
+        &target,
+        &plan,
+        &plan_path.display().to_string(),
+    )?;
     io::write_json(&out, a.output.as_deref())?;
     Ok(())
 }
