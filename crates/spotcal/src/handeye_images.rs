@@ -438,8 +438,11 @@ fn camera_from_target(
     base_from_ee: &Isometry3<f64>,
 ) -> Isometry3<f64> {
     match setup {
-        Setup::EyeToHand => first * base_from_ee * second,
-        Setup::EyeInHand => first.inverse() * base_from_ee.inverse() * second,
+        Setup::EyeToHand => spotcal_handeye::HandEyeTransforms::new(*first, *second)
+            .camera_from_target(base_from_ee),
+        Setup::EyeInHand => {
+            axxb::EyeInHandTransforms::new(*first, *second).camera_from_target(base_from_ee)
+        }
     }
 }
 

@@ -79,47 +79,7 @@ pub fn refine_pixels(
     initial: &HandEyeTransforms,
     config: &HandEyeConfig,
 ) -> Result<PixelCalibration, HandEyeError> {
-    if base_from_ee.len() < 3 {
-        return Err(HandEyeError::NotEnoughPoints {
-            needed: 3,
-            got: base_from_ee.len(),
-        });
-    }
-    if observations.len() < 7 {
-        return Err(HandEyeError::NotEnoughPoints {
-            needed: 7,
-            got: observations.len(),
-        });
-    }
-    if let Some(i) = base_from_ee.iter().position(|a| !finite(a)) {
-        return Err(HandEyeError::NonFinite {
-            what: "base_from_ee",
-            index: i,
-        });
-    }
-    for (k, o) in observations.iter().enumerate() {
-        if o.view >= base_from_ee.len() {
-            return Err(HandEyeError::InvalidParameter {
-                name: "observations",
-                reason: format!(
-                    "observation {k} is of view {}, which does not exist",
-                    o.view
-                ),
-            });
-        }
-        if !(o.pixel.x.is_finite() && o.pixel.y.is_finite()) {
-            return Err(HandEyeError::NonFinite {
-                what: "pixels",
-                index: k,
-            });
-        }
-        if !(o.sigma.is_finite() && o.sigma > 0.0) {
-            return Err(HandEyeError::InvalidParameter {
-                name: "observations",
-                reason: format!("observation {k}: sigma {} is not positive", o.sigma),
-            });
-        }
-    }
+    check_inputs(base_from_ee, observations)?;
     if !finite(&initial.camera_from_base) || !finite(&initial.ee_from_target) {
         return Err(HandEyeError::NonFinite {
             what: "initial transforms",
@@ -189,31 +149,7 @@ pub fn predict_pixels(
             ..*o
         })
         .collect();
-    if base_from_ee.len() < 3 || placed.len() < 7 {
-        return Err(HandEyeError::NotEnoughPoints {
-            needed: if base_from_ee.len() < 3 { 3 } else { 7 },
-            got: if base_from_ee.len() < 3 {
-                base_from_ee.len()
-            } else {
-                placed.len()
-            },
-        });
-    }
-    if let Some(i) = base_from_ee.iter().position(|a| !finite(a)) {
-        return Err(HandEyeError::NonFinite {
-            what: "base_from_ee",
-            index: i,
-        });
-    }
-    if let Some(k) = placed
-        .iter()
-        .position(|o| o.view >= base_from_ee.len() || !(o.sigma.is_finite() && o.sigma > 0.0))
-    {
-        return Err(HandEyeError::InvalidParameter {
-            name: "observations",
-            reason: format!("observation {k}: no such view, or a sigma that is not positive"),
-        });
-    }
+    check_inputs(base_from_ee, &placed)?;
     check_rotation_spread(base_from_ee.iter(), config)?;
     let problem = PixelProblem {
         projection,
@@ -231,6 +167,56 @@ pub fn predict_pixels(
     })?;
     // At the nominal the local increments are the parameters (J_r(0) = I).
     Ok(SMatrix::<f64, 12, 12>::from_fn(|r, c| cov[(r, c)]))
+}
+
+/// The checks [`refine_pixels`] and [`predict_pixels`] share: enough poses and
+/// observations, finite robot poses and pixels, existing views, positive sigmas.
+fn check_inputs(
+    base_from_ee: &[Isometry3<f64>],
+    observations: &[PixelObservation],
+) -> Result<(), HandEyeError> {
+    if base_from_ee.len() < 3 {
+        return Err(HandEyeError::NotEnoughPoints {
+            needed: 3,
+            got: base_from_ee.len(),
+        });
+    }
+    if observations.len() < 7 {
+        return Err(HandEyeError::NotEnoughPoints {
+            needed: 7,
+            got: observations.len(),
+        });
+    }
+    if let Some(i) = base_from_ee.iter().position(|a| !finite(a)) {
+        return Err(HandEyeError::NonFinite {
+            what: "base_from_ee",
+            index: i,
+        });
+    }
+    for (k, o) in observations.iter().enumerate() {
+        if o.view >= base_from_ee.len() {
+            return Err(HandEyeError::InvalidParameter {
+                name: "observations",
+                reason: format!(
+                    "observation {k} is of view {}, which does not exist",
+                    o.view
+                ),
+            });
+        }
+        if !(o.pixel.x.is_finite() && o.pixel.y.is_finite()) {
+            return Err(HandEyeError::NonFinite {
+                what: "pixels",
+                index: k,
+            });
+        }
+        if !(o.sigma.is_finite() && o.sigma > 0.0) {
+            return Err(HandEyeError::InvalidParameter {
+                name: "observations",
+                reason: format!("observation {k}: sigma {} is not positive", o.sigma),
+            });
+        }
+    }
+    Ok(())
 }
 
 struct PixelProblem<'a> {
